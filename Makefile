@@ -1,0 +1,33 @@
+# Two commands do everything (see README.md):
+#   make reproduce   create .venv, install the pins, execute every notebook in order,
+#                    regenerating data/ and figures/
+#   make test        same environment; unit tests plus nbval over every notebook
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: reproduce test env bench lab clean
+
+$(STAMP): environment.txt pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	touch $(STAMP)
+
+env: $(STAMP)
+
+reproduce: $(STAMP)
+	$(BIN)/python tools/run_notebooks.py notebooks
+
+test: $(STAMP)
+	$(BIN)/python -m pytest tests notebooks --nbval -p no:cacheprovider
+
+bench: $(STAMP)
+	$(BIN)/python -m stereocal bench
+
+lab: $(STAMP)
+	$(BIN)/jupyter lab notebooks
+
+clean:
+	rm -rf $(VENV)

@@ -1,0 +1,181 @@
+"""Reading and writing point sets (CSV) and cameras or calibrations (JSON).
+
+Every loader validates what it reads and reports a bad file with a
+:class:`~stereocal.errors.DataFileError` naming the file, the row and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .camera import Camera
+from .errors import DataFileError
+from .points import StereoPoints
+
+__all__ = ["POINT_COLUMNS", "read_points_csv", "write_points_csv", "read_table_csv",
+           "write_json", "read_json", "write_cameras_json", "read_cameras_json", "study_path"]
+
+POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
+
+
+def read_table_csv(path, required: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Read a numeric CSV with a header row; return the required columns by name.
+
+    Extra columns are ignored. Raises :class:`DataFileError` when the file is
+    missing or unreadable, the header lacks a required column, a row has the
+    wrong number of fields, or a required field is not a finite number.
+    """
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except FileNotFoundError:
+        raise DataFileError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"{path}: cannot be read ({exc.__class__.__name__}: {exc})") from None
+    except csv.Error as exc:
+        raise DataFileError(f"{path}: not a valid CSV file ({exc})") from None
+    rows = [r for r in rows if any(cell.strip() for cell in r)]
+    if not rows:
+        raise DataFileError(f"{path}: the file is empty; expected a header row {','.join(required)}")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in required if c not in header]
+    if missing:
+        if all(_is_number(h) for h in header):
+            raise DataFileError(f"{path}: the first row is numbers, not a header; expected the header "
+                                f"{','.join(required)}")
+        raise DataFileError(f"{path}: header lacks column(s) {', '.join(missing)}; found {','.join(header)}")
+    if len(set(header)) != len(header):
+        raise DataFileError(f"{path}: header has duplicated column names: {','.join(header)}")
+    index = {c: header.index(c) for c in required}
+    data = np.empty((len(rows) - 1, len(required)))
+    if len(rows) == 1:
+        raise DataFileError(f"{path}: has a header but no data rows")
+    for i, row in enumerate(rows[1:], start=2):  # row numbers as a text editor shows them
+        if len(row) != len(header):
+            raise DataFileError(f"{path}: row {i} has {len(row)} fields, the header has {len(header)}")
+        for j, c in enumerate(required):
+            cell = row[index[c]].strip()
+            try:
+                value = float(cell)
+            except ValueError:
+                raise DataFileError(f"{path}: row {i}, column {c}: {cell!r} is not a number") from None
+            if not math.isfinite(value):
+                raise DataFileError(f"{path}: row {i}, column {c}: {cell!r} is not a finite number")
+            data[i - 2, j] = value
+    return {c: data[:, j] for j, c in enumerate(required)}
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_points_csv(path) -> StereoPoints:
+    """Read a stereo point set with columns ``X,Y,Z,uL,vL,uR,vR`` (header required)."""
+    cols = read_table_csv(path, POINT_COLUMNS)
+    return StereoPoints(
+        np.column_stack([cols["X"], cols["Y"], cols["Z"]]),
+        np.column_stack([cols["uL"], cols["vL"]]),
+        np.column_stack([cols["uR"], cols["vR"]]),
+    )
+
+
+def write_points_csv(path, points: StereoPoints, extra: dict[str, np.ndarray] | None = None,
+                     *, decimals: int = 6) -> None:
+    """Write a point set as CSV, optionally with extra named columns.
+
+    Values are written with a fixed number of decimals so that regenerating the
+    file on another machine gives the same bytes.
+    """
+    columns = dict(zip(POINT_COLUMNS, points.as_array().T))
+    for name, values in (extra or {}).items():
+        columns[name] = np.asarray(values, dtype=float)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(columns.keys())
+        for row in zip(*columns.values()):
+            w.writerow([_fmt(v, decimals) for v in row])
+
+
+def _fmt(value: float, decimals: int) -> str:
+    text = f"{value:.{decimals}f}"
+    return "0." + "0" * decimals if text.lstrip("-").strip("0.") == "" else text
+
+
+def _round_floats(obj, digits: int):
+    if isinstance(obj, float):
+        return float(f"{obj:.{digits}g}")
+    if isinstance(obj, dict):
+        return {k: _round_floats(v, digits) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_round_floats(v, digits) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _round_floats(obj.tolist(), digits)
+    if isinstance(obj, np.generic):
+        return _round_floats(obj.item(), digits)
+    return obj
+
+
+def write_json(path, obj, *, digits: int = 12) -> None:
+    """Write JSON with floats rounded to ``digits`` significant digits (stable across BLAS)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_round_floats(obj, digits), indent=2) + "\n", encoding="utf-8")
+
+
+def read_json(path) -> dict:
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DataFileError(f"{path}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"{path}: cannot be read ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise DataFileError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+
+
+def write_cameras_json(path, cameras: dict[str, Camera], extra: dict | None = None) -> None:
+    """Write named cameras (e.g. ``{"left": ..., "right": ...}``) as JSON."""
+    obj = dict(extra or {})
+    obj["cameras"] = {name: cam.to_dict() for name, cam in cameras.items()}
+    write_json(path, obj)
+
+
+def read_cameras_json(path) -> dict[str, Camera]:
+    """Read cameras written by :func:`write_cameras_json`, validating every field."""
+    obj = read_json(path)
+    if not isinstance(obj, dict) or not isinstance(obj.get("cameras"), dict):
+        raise DataFileError(f"{path}: expected an object with a 'cameras' object")
+    out = {}
+    for name, d in obj["cameras"].items():
+        try:
+            out[name] = Camera.from_dict(d)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DataFileError(f"{path}: camera {name!r} is malformed ({exc.__class__.__name__}: {exc})") from None
+    return out
+
+
+def study_path(*parts: str) -> Path:
+    """A path inside the study repository, found from the working directory upward.
+
+    Notebooks run with their own folder as working directory; this finds the
+    repository root (the folder holding ``environment.txt``) so that they write to
+    the top-level ``data/`` and ``figures/``.
+    """
+    here = Path.cwd().resolve()
+    for folder in (here, *here.parents):
+        if (folder / "environment.txt").is_file() and (folder / "stereocal").is_dir():
+            return folder.joinpath(*parts)
+    raise DataFileError(f"cannot find the study folder (with environment.txt) above {here}")

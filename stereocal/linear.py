@@ -1,0 +1,232 @@
+"""The linear camera model: DLT calibration (eq. 5) and decomposition of M.
+
+Two formulations of eq. (5) are offered:
+
+``"paper"``
+    The paper's: fix ``m34 = 1`` and solve the 2N x 11 system by least squares.
+``"normalized"``
+    Hartley's normalised homogeneous DLT (Hartley & Zisserman, 2nd ed., Sec. 4.4
+    and 7.1): translate and scale world and image points, take the right singular
+    vector of the 2N x 12 system, undo the normalisation.
+
+Both return a 3x4 matrix ``M`` whose sign makes the calibration points lie in
+front of the camera (``Zc > 0``).  The paper's M keeps ``m34 = +-1``; the
+normalised one is scaled so that ``|m3| = 1`` (then ``m3 . X + m34`` is the depth
+in world units).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .errors import DegenerateConfigurationError, IllConditionedError
+from .validation import (as_matrix, as_points, check_duplicates, check_not_coplanar,
+                         check_same_length)
+
+__all__ = ["fit_dlt", "dlt_design_matrix", "Decomposition", "decompose_projection",
+           "normalize_projection", "MIN_DLT_POINTS"]
+
+MIN_DLT_POINTS = 6
+#: Condition number of the normalised DLT system above which the fit is refused.
+MAX_DLT_CONDITION = 1e10
+
+
+def dlt_design_matrix(world: np.ndarray, image: np.ndarray) -> np.ndarray:
+    """The 2N x 12 homogeneous system ``A m = 0`` behind eq. (5).
+
+    Row pairs are ``[X Y Z 1 0 0 0 0 -uX -uY -uZ -u]`` and
+    ``[0 0 0 0 X Y Z 1 -vX -vY -vZ -v]``; eq. (5) is this system with the last
+    column moved to the right-hand side after fixing ``m34 = 1``.
+    """
+    n = len(world)
+    Xh = np.column_stack([world, np.ones(n)])
+    A = np.zeros((2 * n, 12))
+    A[0::2, 0:4] = Xh
+    A[1::2, 4:8] = Xh
+    A[0::2, 8:12] = -image[:, :1] * Xh
+    A[1::2, 8:12] = -image[:, 1:2] * Xh
+    return A
+
+
+def _similarity(points: np.ndarray) -> np.ndarray:
+    """Hartley normalisation: centroid to the origin, mean distance sqrt(dim)."""
+    dim = points.shape[1]
+    centroid = points.mean(axis=0)
+    mean_dist = np.linalg.norm(points - centroid, axis=1).mean()
+    s = np.sqrt(dim) / mean_dist
+    T = np.eye(dim + 1)
+    T[:dim, :dim] *= s
+    T[:dim, dim] = -s * centroid
+    return T
+
+
+def _orient(M: np.ndarray, world: np.ndarray) -> np.ndarray:
+    """Flip the sign of M so that most points have positive depth ``m3 . X + m34``."""
+    depth = world @ M[2, :3] + M[2, 3]
+    return -M if np.sum(np.sign(depth)) < 0 else M
+
+
+def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
+    """Fit the linear projection matrix M of eq. (4) from 3-D/2-D correspondences.
+
+    Parameters
+    ----------
+    world : array_like, shape (N, 3)
+        World coordinates of the calibration points, not coplanar, N >= 6.
+    image : array_like, shape (N, 2)
+        Their pixel coordinates ``(u, v)``.
+    method : {"normalized", "paper"}
+        ``"paper"`` solves eq. (5) with ``m34 = 1`` by linear least squares;
+        ``"normalized"`` is Hartley's normalised homogeneous DLT.
+
+    Returns
+    -------
+    M : ndarray, shape (3, 4)
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        Fewer than 6 points, coplanar points or duplicated points.
+    IllConditionedError
+        The linear system is too ill-conditioned to determine M.
+    InputError
+        Wrong shapes or non-finite values.
+
+    References
+    ----------
+    Guo, Jiang & Wu (2008), eq. (5); Hartley & Zisserman (2004), Sec. 4.4, 7.1.
+    """
+    world = as_points(world, "world", 3, min_count=MIN_DLT_POINTS)
+    image = as_points(image, "image", 2, min_count=MIN_DLT_POINTS)
+    check_same_length(world=world, image=image)
+    check_duplicates(world, "world")
+    check_not_coplanar(world, "world")
+
+    # Conditioning is judged on the normalised system whatever the method, so that
+    # the refusal does not depend on the units of the caller's data.
+    Tw, Ti = _similarity(world), _similarity(image)
+    wn = world @ Tw[:3, :3].T + Tw[:3, 3]
+    im = image @ Ti[:2, :2].T + Ti[:2, 2]
+    A = dlt_design_matrix(wn, im)
+    _, s, vt = np.linalg.svd(A, full_matrices=False)
+    if s[-2] <= s[0] / MAX_DLT_CONDITION:
+        raise IllConditionedError(
+            "world/image: the DLT system has a null space of dimension > 1 (condition "
+            f"{s[0] / max(s[-2], 1e-300):.2e}); the points do not determine M"
+        )
+
+    if method == "normalized":
+        M = np.linalg.inv(Ti) @ vt[-1].reshape(3, 4) @ Tw
+        M = M / np.linalg.norm(M[2, :3])
+    elif method == "paper":
+        A = dlt_design_matrix(world, image)
+        K, *_ = np.linalg.lstsq(A[:, :11], -A[:, 11], rcond=None)
+        M = np.append(K, 1.0).reshape(3, 4)
+    else:
+        raise ValueError(f"method: expected 'normalized' or 'paper', got {method!r}")
+    return _orient(M, world)
+
+
+@dataclass(frozen=True, eq=False)
+class Decomposition:
+    """Intrinsics and extrinsics of a projection matrix, ``M ~ K [R | t]``."""
+
+    K: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    scale: float  # M = scale * K [R | t]
+
+    @property
+    def fx(self) -> float:
+        return float(self.K[0, 0])
+
+    @property
+    def fy(self) -> float:
+        return float(self.K[1, 1])
+
+    @property
+    def cx(self) -> float:
+        return float(self.K[0, 2])
+
+    @property
+    def cy(self) -> float:
+        return float(self.K[1, 2])
+
+    @property
+    def skew(self) -> float:
+        return float(self.K[0, 1])
+
+    @property
+    def center(self) -> np.ndarray:
+        return -self.R.T @ self.t
+
+    def recompose(self) -> np.ndarray:
+        return self.scale * self.K @ np.column_stack([self.R, self.t])
+
+
+def normalize_projection(M) -> np.ndarray:
+    """Scale M so that ``|m3| = 1`` and ``det(M[:, :3]) > 0`` (the proper sign)."""
+    M = as_matrix(M, "M", (3, 4))
+    n3 = np.linalg.norm(M[2, :3])
+    if n3 < 1e-300:
+        raise DegenerateConfigurationError("M: the first three entries of its third row are zero")
+    M = M / n3
+    return -M if np.linalg.det(M[:, :3]) < 0 else M
+
+
+def decompose_projection(M, *, method: str = "closed_form") -> Decomposition:
+    """Split M into ``K``, ``R`` (proper rotation) and ``t``.
+
+    Parameters
+    ----------
+    M : array_like, shape (3, 4)
+    method : {"closed_form", "rq"}
+        ``"closed_form"`` is the textbook formula the paper cites (Ma & Zhang
+        1998, its ref. [9]), which assumes zero skew:
+        ``rho = 1/|m3|``, ``r3 = rho m3``, ``u0 = rho^2 m1.m3``, ``v0 = rho^2 m2.m3``,
+        ``alpha_x = rho^2 |m1 x m3|``, ``alpha_y = rho^2 |m2 x m3|``,
+        ``r1 = rho (m1 - u0 m3)/alpha_x``, ``r2 = rho (m2 - v0 m3)/alpha_y``,
+        ``tz = rho m34``, ``tx = rho (m14 - u0 m34)/alpha_x``,
+        ``ty = rho (m24 - v0 m34)/alpha_y``. The resulting R is orthonormal only
+        if M is exactly a zero-skew camera; it is returned as computed (the audit
+        of the paper's printed M needs that), use ``"rq"`` for a guaranteed rotation.
+        ``"rq"`` is the RQ decomposition of ``M[:, :3]`` (Hartley & Zisserman
+        Sec. 6.2.4), with signs fixed so that ``diag(K) > 0`` and ``det R = 1``;
+        K may then carry a skew.
+
+    The sign of M is chosen so that ``det(M[:, :3]) > 0``, which for a camera with
+    positive focal lengths puts the scene in front of it.
+    """
+    M = as_matrix(M, "M", (3, 4))
+    det = np.linalg.det(M[:, :3])
+    if abs(det) < 1e-12 * np.linalg.norm(M[:, :3]) ** 3:
+        raise DegenerateConfigurationError("M: its left 3x3 block is singular; not a finite camera")
+    sign = 1.0 if det > 0 else -1.0
+    Ms = sign * M
+    if method == "closed_form":
+        m1, m2, m3 = Ms[0, :3], Ms[1, :3], Ms[2, :3]
+        rho = 1.0 / np.linalg.norm(m3)
+        u0 = rho**2 * m1 @ m3
+        v0 = rho**2 * m2 @ m3
+        ax = rho**2 * np.linalg.norm(np.cross(m1, m3))
+        ay = rho**2 * np.linalg.norm(np.cross(m2, m3))
+        R = np.vstack([rho * (m1 - u0 * m3) / ax, rho * (m2 - v0 * m3) / ay, rho * m3])
+        t = np.array([rho * (Ms[0, 3] - u0 * Ms[2, 3]) / ax,
+                      rho * (Ms[1, 3] - v0 * Ms[2, 3]) / ay,
+                      rho * Ms[2, 3]])
+        K = np.array([[ax, 0.0, u0], [0.0, ay, v0], [0.0, 0.0, 1.0]])
+        return Decomposition(K=K, R=R, t=t, scale=sign / rho)
+    if method == "rq":
+        K, R = scipy.linalg.rq(Ms[:, :3])
+        D = np.diag(np.sign(np.diag(K)))
+        K, R = K @ D, D @ R  # D = D^-1
+        if np.linalg.det(R) < 0:  # cannot happen with det(Ms[:, :3]) > 0 and diag(K) > 0
+            raise DegenerateConfigurationError("M: RQ gave an improper rotation")
+        scale = K[2, 2]
+        K = K / scale
+        t = np.linalg.solve(K, Ms[:, 3] / scale)
+        return Decomposition(K=K, R=R, t=t, scale=sign * scale)
+    raise ValueError(f"method: expected 'closed_form' or 'rq', got {method!r}")

@@ -1,0 +1,99 @@
+"""Input checks done once, at the public boundary of the package."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import DegenerateConfigurationError, InputError
+
+__all__ = ["as_points", "as_matrix", "check_same_length", "check_duplicates", "check_not_coplanar"]
+
+
+def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
+    """Return ``values`` as a float array of shape ``(N, dim)`` or raise :class:`InputError`.
+
+    Parameters
+    ----------
+    values : array_like
+        The points, one per row.
+    name : str
+        Argument name used in error messages.
+    dim : int
+        Required number of columns (2 for image points, 3 for world points).
+    min_count : int
+        Smallest acceptable number of rows.
+    """
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: cannot be read as a numeric array ({exc})") from None
+    if arr.ndim == 1 and arr.shape[0] == dim:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != dim:
+        raise InputError(f"{name}: expected an array of shape (N, {dim}), got shape {arr.shape}")
+    if arr.shape[0] < min_count:
+        raise DegenerateConfigurationError(
+            f"{name}: needs at least {min_count} points, got {arr.shape[0]}"
+        )
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise InputError(
+            f"{name}: {int(bad.any(axis=1).sum())} row(s) contain NaN or infinite values "
+            f"(first at row {row}, column {col})"
+        )
+    return arr
+
+
+def as_matrix(values, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``values`` as a finite float array of exactly ``shape``."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: cannot be read as a numeric array ({exc})") from None
+    if arr.shape != tuple(shape):
+        raise InputError(f"{name}: expected shape {tuple(shape)}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"{name}: contains NaN or infinite values")
+    return arr
+
+
+def check_same_length(**arrays: np.ndarray) -> int:
+    """Raise :class:`InputError` unless all arrays have the same number of rows."""
+    lengths = {name: len(a) for name, a in arrays.items()}
+    if len(set(lengths.values())) > 1:
+        desc = ", ".join(f"{k} has {v}" for k, v in lengths.items())
+        raise InputError(f"point arrays must have the same number of rows: {desc}")
+    return next(iter(lengths.values()))
+
+
+def check_duplicates(points: np.ndarray, name: str, *, rel_tol: float = 1e-9) -> None:
+    """Raise if two rows of ``points`` coincide (to ``rel_tol`` of the point spread)."""
+    scale = float(np.ptp(points, axis=0).max()) or 1.0
+    keys = np.round(points / (scale * rel_tol))
+    _, first, counts = np.unique(keys, axis=0, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        dup = int(first[np.argmax(counts > 1)])
+        raise DegenerateConfigurationError(
+            f"{name}: {int((counts - 1).sum())} duplicated point(s), e.g. row {dup} = "
+            f"{points[dup].tolist()}; each calibration point must be distinct"
+        )
+
+
+def check_not_coplanar(world: np.ndarray, name: str, *, rel_tol: float = 1e-6) -> None:
+    """Raise if the 3-D points are (nearly) coplanar or collinear.
+
+    The ratio of the smallest to the largest singular value of the centred
+    point cloud measures the flatness; below ``rel_tol`` the points do not
+    constrain a general 3x4 projection matrix (paper, Section 2: "at least six
+    non-coplanar points").
+    """
+    centred = world - world.mean(axis=0)
+    s = np.linalg.svd(centred, compute_uv=False)
+    if s[0] == 0 or s[-1] / s[0] < rel_tol:
+        flat = 0.0 if s[0] == 0 else s[-1] / s[0]
+        raise DegenerateConfigurationError(
+            f"{name}: the points are coplanar or collinear (flatness "
+            f"sigma_min/sigma_max = {flat:.2e} < {rel_tol:g}); a projection matrix needs "
+            "non-coplanar 3-D points"
+        )

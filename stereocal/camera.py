@@ -248,7 +248,13 @@ def undistort_normalized(xy_d: np.ndarray, dist: Distortion, *, tol: float = 1e-
         idx = np.flatnonzero(active)
         active[idx[~still]] = False
     residual = np.abs(distort_normalized(xy, dist) - xy_d).max(axis=1)
-    bad = ~np.isfinite(residual) | (residual > 1e3 * tol) | active
+    # A root where the lens map folds over (det J <= 0) or turns the ray around
+    # (radial factor <= 0) is a spurious inverse on a far branch of the
+    # polynomial, not the point that was imaged.
+    r2 = (xy**2).sum(axis=1)
+    radial = 1.0 + r2 * (dist.k1 + r2 * (dist.k2 + r2 * dist.k3))
+    folded = (np.linalg.det(_distortion_jacobian(xy, dist)) <= 0) | (radial <= 0)
+    bad = ~np.isfinite(residual) | (residual > 1e3 * tol) | active | folded
     if bad.any():
         raise ConvergenceError(
             f"pixels: lens undistortion did not converge for {int(bad.sum())} of {len(xy)} "

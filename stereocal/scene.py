@@ -33,7 +33,7 @@ from .points import StereoPoints
 __all__ = [
     "PAPER_M_LEFT", "PAPER_M_RIGHT", "PAPER_INTRINSICS_LEFT", "PAPER_INTRINSICS_RIGHT",
     "PAPER_IMAGE_SIZE", "paper_rig", "cube_points", "visible_mask", "Scenario",
-    "SyntheticStereo", "generate",
+    "SyntheticStereo", "generate", "write_scenario",
 ]
 
 # Section 4, step 3, as extracted (m13 of M_l is doubtful: it repeats m23).
@@ -207,3 +207,32 @@ def generate(scenario: Scenario = Scenario()) -> SyntheticStereo:
     calibration = StereoPoints(calib_w, noisy(calib_l), noisy(calib_r))
     test = StereoPoints(test_w, noisy(test_l), noisy(test_r))
     return SyntheticStereo(scenario, left, right, calibration, test, calibration_true, test_true)
+
+
+def write_scenario(data: SyntheticStereo, folder, *, stem: str = "scenario") -> list:
+    """Write a generated scenario to ``folder``: two CSVs and the true cameras.
+
+    ``{stem}_calibration.csv`` and ``{stem}_test.csv`` have the columns
+    ``X,Y,Z,uL,vL,uR,vR`` (noisy pixels, what a user would measure) followed by
+    ``uL_true,vL_true,uR_true,vR_true`` (the noise-free distorted pixels);
+    ``{stem}_cameras.json`` holds the true cameras and the scenario's parameters.
+    Returns the paths written.
+    """
+    from pathlib import Path
+
+    from .io import write_cameras_json, write_points_csv
+
+    folder = Path(folder)
+    paths = []
+    for name, noisy, true in (("calibration", data.calibration, data.calibration_true),
+                              ("test", data.test, data.test_true)):
+        path = folder / f"{stem}_{name}.csv"
+        extra = {"uL_true": true.left[:, 0], "vL_true": true.left[:, 1],
+                 "uR_true": true.right[:, 0], "vR_true": true.right[:, 1]}
+        write_points_csv(path, noisy, extra)
+        paths.append(path)
+    path = folder / f"{stem}_cameras.json"
+    write_cameras_json(path, {"left": data.left, "right": data.right},
+                       extra={"scenario": data.scenario.to_dict(), "units": {"world": "mm", "image": "px"}})
+    paths.append(path)
+    return paths

@@ -1,0 +1,139 @@
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+from stereocal.errors import DegenerateConfigurationError, IllConditionedError, InputError
+from stereocal.linear import decompose_projection, fit_dlt, normalize_projection
+
+from conftest import random_camera, seeds, world_cloud
+
+
+def same_up_to_scale(A, B):
+    A, B = normalize_projection(A), normalize_projection(B)
+    return np.abs(A - B).max() / np.abs(B).max()
+
+
+@pytest.mark.parametrize("method", ["paper", "normalized"])
+def test_dlt_exact_at_zero_noise(pinhole_data, method):
+    d = pinhole_data
+    for cam, uv in ((d.left, d.calibration.left), (d.right, d.calibration.right)):
+        M = fit_dlt(d.calibration.world, uv, method=method)
+        assert same_up_to_scale(M, cam.P) < 1e-9
+
+
+def test_paper_formulation_fixes_m34(pinhole_data):
+    M = fit_dlt(pinhole_data.calibration.world, pinhole_data.calibration.left, method="paper")
+    assert M[2, 3] == 1.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=seeds)
+def test_dlt_exact_on_random_cameras(seed):
+    rng = np.random.default_rng(seed)
+    cam = random_camera(rng)
+    world = world_cloud(rng, cam, 30)
+    for method in ("paper", "normalized"):
+        M = fit_dlt(world, cam.project(world, distort=False), method=method)
+        assert same_up_to_scale(M, cam.P) < 1e-9
+        # sign: the points are in front of the fitted camera
+        assert np.all(world @ M[2, :3] + M[2, 3] > 0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=seeds)
+def test_decompositions_agree_with_truth_and_opencv(seed):
+    rng = np.random.default_rng(seed)
+    cam = random_camera(rng)
+    M = -3.7 * cam.P  # any scale and sign
+    ref_K, ref_R, ref_C = cv2.decomposeProjectionMatrix(M)[:3]
+    ref_K = ref_K / ref_K[2, 2]
+    for method in ("closed_form", "rq"):
+        d = decompose_projection(M, method=method)
+        assert np.allclose(d.K, cam.K, rtol=1e-9, atol=1e-9 * cam.K.max())
+        assert np.allclose(d.R, cam.R, atol=1e-9)
+        assert np.allclose(d.t, cam.t, rtol=1e-9, atol=1e-9)
+        assert np.isclose(np.linalg.det(d.R), 1.0)
+        assert np.allclose(d.R @ d.R.T, np.eye(3), atol=1e-9)
+        assert np.allclose(d.recompose(), M, rtol=1e-12, atol=1e-9 * np.abs(M).max())
+        # OpenCV returns the same K and R (its signs differ for a negative M:
+        # it does not fix the sign, so compare with the proper-sign matrix)
+        ref_K2, ref_R2 = cv2.decomposeProjectionMatrix(-M)[:2]
+        assert np.allclose(d.K, ref_K2 / ref_K2[2, 2], rtol=1e-9)
+        assert np.allclose(d.R, ref_R2, atol=1e-9)
+        assert np.allclose(d.center, cam.center, atol=1e-7)
+
+
+def test_closed_form_and_rq_agree_on_fitted_matrix(default_data):
+    M = fit_dlt(default_data.calibration.world, default_data.calibration.left)
+    a, b = decompose_projection(M, method="closed_form"), decompose_projection(M, method="rq")
+    # A fitted M has a small skew, which only RQ represents; both agree to that order.
+    assert abs(a.fx - b.fx) / b.fx < 1e-3 and abs(a.cx - b.cx) < 5
+    assert np.allclose(b.R @ b.R.T, np.eye(3), atol=1e-12)
+
+
+def test_too_few_points(pinhole_data):
+    d = pinhole_data.calibration
+    with pytest.raises(DegenerateConfigurationError, match="at least 6 points, got 5"):
+        fit_dlt(d.world[:5], d.left[:5])
+
+
+def test_coplanar_points(pinhole_data):
+    d = pinhole_data.calibration
+    on_plane = d.world[:, 2] == 0
+    with pytest.raises(DegenerateConfigurationError, match="coplanar"):
+        fit_dlt(d.world[on_plane], d.left[on_plane])
+
+
+def test_nearly_coplanar_points(pinhole_data):
+    d = pinhole_data.calibration
+    w = d.world[d.world[:, 2] == 0].copy()
+    w[0, 2] = 1e-7  # one point lifted by 0.1 nm off a 200 mm plane
+    with pytest.raises(DegenerateConfigurationError, match="coplanar"):
+        fit_dlt(w, d.left[d.world[:, 2] == 0])
+
+
+def test_duplicated_points(pinhole_data):
+    d = pinhole_data.calibration
+    w = np.vstack([d.world[:10], d.world[3:4]])
+    uv = np.vstack([d.left[:10], d.left[3:4]])
+    with pytest.raises(DegenerateConfigurationError, match="duplicated"):
+        fit_dlt(w, uv)
+
+
+def test_non_finite_values(pinhole_data):
+    d = pinhole_data.calibration
+    uv = d.left[:20].copy()
+    uv[4, 1] = np.inf
+    with pytest.raises(InputError, match="image: .*NaN or infinite"):
+        fit_dlt(d.world[:20], uv)
+
+
+def test_mismatched_lengths(pinhole_data):
+    d = pinhole_data.calibration
+    with pytest.raises(InputError, match="same number of rows"):
+        fit_dlt(d.world[:20], d.left[:19])
+
+
+def test_wrong_shape(pinhole_data):
+    d = pinhole_data.calibration
+    with pytest.raises(InputError, match=r"world: expected an array of shape \(N, 3\)"):
+        fit_dlt(d.world[:20, :2], d.left[:20])
+
+
+def test_rank_deficient_configuration_is_refused(pinhole_data):
+    # Points on a plane plus one point off it: not coplanar, yet they lie on the
+    # union of a plane and a line through the camera centre, a critical
+    # configuration of the DLT (Hartley & Zisserman Sec. 7.1): M is not unique.
+    cam = pinhole_data.left
+    rng = np.random.default_rng(1)
+    plane = np.column_stack([rng.uniform(0, 100, (12, 2)), np.zeros(12)])
+    world = np.vstack([plane, [[50.0, 50.0, 80.0]]])
+    with pytest.raises(IllConditionedError, match="do not determine M"):
+        fit_dlt(world, cam.project(world, distort=False))
+
+
+def test_unknown_method(pinhole_data):
+    d = pinhole_data.calibration
+    with pytest.raises(ValueError, match="method"):
+        fit_dlt(d.world, d.left, method="magic")

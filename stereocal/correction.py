@@ -39,7 +39,7 @@ import numpy as np
 
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
-from .linear import MIN_DLT_POINTS, fit_dlt
+from .linear import MIN_DLT_POINTS, dlt_conditioning, fit_dlt
 from .validation import as_points, check_same_length
 
 __all__ = [
@@ -51,9 +51,9 @@ __all__ = [
 BASES = ("tensor", "total")
 #: Design matrices with a larger 2-norm condition number are refused.
 MAX_CONDITION = 1e12
-#: Smallest flatness (sigma_min / sigma_max of the centred 3-D points) of the
-#: central points used for the initial linear fit; see :func:`central_points`.
-MIN_CENTRAL_FLATNESS = 0.05
+#: Smallest inverse condition of the normalised DLT on the central points used for
+#: the initial linear fit; see :func:`central_points`.
+MIN_CENTRAL_CONDITIONING = 1e-2
 
 
 @dataclass(frozen=True)
@@ -263,27 +263,23 @@ def effective_n_central(n_points: int, n_central: int | None) -> int:
 
 
 def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None = None, *,
-                   min_flatness: float = MIN_CENTRAL_FLATNESS) -> np.ndarray:
+                   min_conditioning: float = MIN_CENTRAL_CONDITIONING) -> np.ndarray:
     """Indices of the ``n`` observed points nearest ``center`` (step 1), sorted.
 
     The paper takes the 21 points nearest the image centre. If ``world`` is
-    given and those points are (nearly) coplanar, which happens when the image
-    centre falls on one face of the block, the next nearest points are added
-    until the set's flatness (smallest over largest singular value of the
-    centred 3-D points) reaches ``min_flatness``: a linear fit needs
-    non-coplanar points. The number actually used is ``len`` of the result.
+    given and those points leave the linear fit ill-posed, which happens when
+    the image centre falls on one face of the block (the nearest points are then
+    coplanar, or a plane plus a few points on a line), the next nearest points
+    are added until the normalised DLT's inverse condition
+    (:func:`~stereocal.linear.dlt_conditioning`) reaches ``min_conditioning``.
+    The number actually used is the length of the result.
     """
     d2 = ((image - np.asarray(center, dtype=float)) ** 2).sum(axis=1)
     order = np.argsort(d2, kind="stable")
     if world is not None:
-        while n < len(order) and _flatness(world[order[:n]]) < min_flatness:
+        while n < len(order) and dlt_conditioning(world[order[:n]], image[order[:n]]) < min_conditioning:
             n += 1
     return np.sort(order[:n])
-
-
-def _flatness(world: np.ndarray) -> float:
-    s = np.linalg.svd(world - world.mean(axis=0), compute_uv=False)
-    return float(s[-1] / s[0]) if s[0] > 0 else 0.0
 
 
 def _center_of(image_size, image: np.ndarray) -> np.ndarray:

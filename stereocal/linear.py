@@ -26,7 +26,7 @@ from .errors import DegenerateConfigurationError, IllConditionedError
 from .validation import (as_matrix, as_points, check_duplicates, check_not_coplanar,
                          check_same_length)
 
-__all__ = ["fit_dlt", "dlt_design_matrix", "Decomposition", "decompose_projection",
+__all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "Decomposition", "decompose_projection",
            "normalize_projection", "MIN_DLT_POINTS"]
 
 MIN_DLT_POINTS = 6
@@ -61,6 +61,19 @@ def _similarity(points: np.ndarray) -> np.ndarray:
     T[:dim, :dim] *= s
     T[:dim, dim] = -s * centroid
     return T
+
+
+def dlt_conditioning(world: np.ndarray, image: np.ndarray) -> float:
+    """Inverse condition of the normalised DLT: ``sigma_11 / sigma_1`` of its 2N x 12 system.
+
+    Zero for a critical configuration (coplanar points, a plane plus a line...),
+    where M is not determined; the larger, the better M is determined. The
+    smallest singular value (``sigma_12``) is the fit residual and is excluded.
+    """
+    Tw, Ti = _similarity(world), _similarity(image)
+    A = dlt_design_matrix(world @ Tw[:3, :3].T + Tw[:3, 3], image @ Ti[:2, :2].T + Ti[:2, 2])
+    s = np.linalg.svd(A, compute_uv=False)
+    return float(s[-2] / s[0])
 
 
 def _orient(M: np.ndarray, world: np.ndarray) -> np.ndarray:

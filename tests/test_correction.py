@@ -1,0 +1,136 @@
+import numpy as np
+import pytest
+
+from stereocal.camera import project
+from stereocal.correction import (Scaling, central_points, design_condition, design_matrix,
+                                  effective_n_central, fit_axis_polynomial, fit_paper_camera,
+                                  monomial_exponents, n_terms)
+from stereocal.errors import IllConditionedError, InputError
+from stereocal.linear import dlt_conditioning, fit_dlt, normalize_projection
+from stereocal.methods import fit_method
+from stereocal.scene import Scenario, generate
+from stereocal.sweep import error_statistics
+
+
+@pytest.mark.parametrize("order", [0, 1, 2, 3, 4, 5])
+def test_basis_sizes(order):
+    assert n_terms(order, "tensor") == (order + 1) ** 2
+    assert n_terms(order, "total") == (order + 1) * (order + 2) // 2
+    assert n_terms(3, "total") == 10  # the abstract's "10 correction parameters"
+    ex = monomial_exponents(order, "total")
+    assert ex.sum(axis=1).max() == order
+
+
+def test_polynomial_fit_recovers_known_coefficients():
+    rng = np.random.default_rng(0)
+    uv = rng.uniform([0, 0], [3000, 2000], size=(200, 2))
+    sc = Scaling.make("image", (3000, 2000))
+    true = rng.normal(size=n_terms(3))
+    target = design_matrix(uv, 3, "tensor", sc) @ true
+    fit = fit_axis_polynomial(uv, target, 3, scaling=sc)
+    assert np.allclose(fit.coef, true, atol=1e-10)
+    assert fit.condition < 1e3
+
+
+def test_scaling_fixes_the_conditioning():
+    rng = np.random.default_rng(0)
+    uv = rng.uniform([0, 0], [3026, 2166], size=(500, 2))
+    raw = design_condition(uv, 4, "tensor", Scaling())
+    scaled = design_condition(uv, 4, "tensor", Scaling.make("image", (3026, 2166)))
+    assert raw > 1e20 and scaled < 1e4
+    with pytest.raises(IllConditionedError, match="condition number"):
+        fit_axis_polynomial(uv, uv[:, 0], 4, scaling=Scaling())
+
+
+def test_more_coefficients_than_points_is_refused():
+    uv = np.random.default_rng(0).uniform(0, 100, size=(20, 2))
+    with pytest.raises(IllConditionedError, match="25 coefficients but only 20 points"):
+        fit_axis_polynomial(uv, uv[:, 0], 4, scaling=Scaling.make("bbox", uv=uv))
+
+
+def test_corrected_equals_linear_without_noise_or_distortion(pinhole_data):
+    d = pinhole_data
+    cal = d.calibration
+    for orders in [(3, 2, 3, 3), (4, 4, 2, 2)]:
+        paper = fit_method("paper", cal, image_size=d.scenario.image_size, orders=orders)
+        linear = fit_method("linear", cal, image_size=d.scenario.image_size)
+        for a, b in ((paper.left.M, linear.left.M), (paper.right.M, linear.right.M)):
+            assert np.abs(normalize_projection(a) - normalize_projection(b)).max() / np.abs(b).max() < 1e-9
+        Xp, Xl = paper.reconstruct_points(d.test), linear.reconstruct_points(d.test)
+        assert np.abs(Xp - Xl).max() / np.abs(Xl).max() < 1e-9
+        assert np.abs(Xp - d.test.world).max() < 1e-7
+
+
+def test_paper_camera_exposes_its_model(default_data):
+    d = default_data
+    cam = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size,
+                           order_u=3, order_v=2)
+    assert cam.orders == (3, 2) and cam.basis == "tensor"
+    assert cam.error_model.du.coef.shape == (16,) and cam.error_model.dv.coef.shape == (9,)
+    assert cam.scaling == Scaling(1513.0, 1083.0, 1513.0, 1083.0)
+    info = cam.to_dict()
+    assert info["orders"] == {"P": 3, "Q": 2} and len(info["delta_u"]["coef"]) == 16
+    # correct() is eq. (6): observed + fitted error
+    uv = d.test.left
+    assert np.allclose(cam.correct(uv), uv + np.column_stack([cam.error_model.du(uv), cam.error_model.dv(uv)]))
+    # the initial fit used the central points, as in step 1
+    assert len(cam.central) >= 21
+    centre = np.array(d.scenario.image_size) / 2
+    r_central = np.linalg.norm(d.calibration.left[cam.central] - centre, axis=1).max()
+    others = np.setdiff1d(np.arange(len(d.calibration)), cam.central)
+    assert np.linalg.norm(d.calibration.left[others] - centre, axis=1).min() >= r_central - 1e-9
+
+
+def test_central_points_grow_until_the_linear_fit_is_well_posed(default_data):
+    d = default_data
+    centre = np.array(d.scenario.image_size) / 2
+    plain = central_points(d.calibration.left, 21, centre)
+    # in the paper-like rig the 21 points nearest the centre of the left image
+    # lie on one face of the block; a linear fit needs more
+    w = d.calibration.world[plain]
+    assert np.linalg.svd(w - w.mean(0), compute_uv=False)[-1] < 1e-9
+    grown = central_points(d.calibration.left, 21, centre, d.calibration.world)
+    assert len(grown) > 21
+    assert dlt_conditioning(d.calibration.world[grown], d.calibration.left[grown]) >= 1e-2
+    fit_dlt(d.calibration.world[grown], d.calibration.left[grown])
+
+
+def test_small_sets_reduce_the_central_points():
+    assert effective_n_central(790, 21) == 21
+    assert effective_n_central(26, 21) == 13
+    assert effective_n_central(12, 21) == 8
+    assert effective_n_central(100, None) == 100
+    with pytest.raises(InputError, match="n_central"):
+        effective_n_central(100, 4)
+
+
+def test_iterations_one_is_the_paper(default_data):
+    d = default_data
+    a = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size)
+    b = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size, iterations=1)
+    assert np.array_equal(a.M, b.M)
+    c = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size, iterations=5)
+    assert 1 < c.iterations <= 5 and not np.array_equal(a.M, c.M)
+
+
+def test_paper_method_beats_linear_on_the_default_scenario(default_data):
+    """The study's headline on held-out points, with orders chosen by cross-validation."""
+    d = default_data
+    sz = d.scenario.image_size
+    lin = error_statistics(fit_method("linear", d.calibration, image_size=sz).reconstruct_points(d.test), d.test.world)
+    pap = error_statistics(fit_method("paper", d.calibration, image_size=sz).reconstruct_points(d.test), d.test.world)
+    assert pap["mean_dist"] < 0.85 * lin["mean_dist"]
+
+
+def test_bad_arguments(default_data):
+    d = default_data
+    with pytest.raises(InputError, match="basis"):
+        fit_paper_camera(d.calibration.world, d.calibration.left, image_size=(3026, 2166), basis="spline")
+    with pytest.raises(InputError, match="image_size: needed"):
+        fit_paper_camera(d.calibration.world, d.calibration.left)
+    with pytest.raises(InputError, match="scaling"):
+        fit_paper_camera(d.calibration.world, d.calibration.left, scaling="log")
+    with pytest.raises(InputError, match="orders"):
+        fit_method("paper", d.calibration, image_size=(3026, 2166), orders=(3, 2))
+    with pytest.raises(InputError, match="same number of rows"):
+        fit_paper_camera(d.calibration.world, d.calibration.left[:-1])

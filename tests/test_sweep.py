@@ -1,0 +1,71 @@
+import itertools
+import warnings
+
+import numpy as np
+import pytest
+
+from stereocal.correction import fit_paper_camera
+from stereocal.errors import InputError
+from stereocal.sweep import (ORDER_COLUMNS, cross_validate_orders, error_statistics, kfold_indices,
+                             select_orders, sweep_orders)
+from stereocal.triangulation import triangulate
+
+
+def test_sweep_equals_naive_loop(default_data):
+    """The shared-work sweep returns exactly what 81 independent calibrations return."""
+    d = default_data
+    sz = d.scenario.image_size
+    table = sweep_orders(d.calibration, d.test, image_size=sz)
+    assert len(table) == 81
+    for _, row in table.iterrows():
+        PL, QL, PR, QR = (int(row[c]) for c in ORDER_COLUMNS)
+        left = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=sz, order_u=PL, order_v=QL)
+        right = fit_paper_camera(d.calibration.world, d.calibration.right, image_size=sz, order_u=PR, order_v=QR)
+        X = triangulate(left.M, right.M, left.correct(d.test.left), right.correct(d.test.right))
+        naive = error_statistics(X, d.test.world)
+        assert all(row[k] == v for k, v in naive.items()), (PL, QL, PR, QR)
+
+
+def test_statistics_definitions():
+    e = np.array([[1.0, 0, 0], [-1, 2, 0], [0, 0, 2]])
+    s = error_statistics(e, np.zeros((3, 3)))
+    assert s["mean_X"] == 0 and np.isclose(s["var_Y"], 8 / 9)
+    # the paper's rule: sum(mean^2 + var) over the axes is the mean squared distance
+    mse = sum(s[f"mean_{a}"] ** 2 + s[f"var_{a}"] for a in "XYZ")
+    assert np.isclose(mse, s["rms_dist"] ** 2)
+    assert np.isclose(s["max_dist"], np.sqrt(5))
+
+
+def test_select_orders_takes_the_smallest_error(default_data):
+    d = default_data
+    table = sweep_orders(d.calibration, image_size=d.scenario.image_size)
+    best = select_orders(table)
+    assert table.set_index(ORDER_COLUMNS).loc[best, "rms_dist"] == table["rms_dist"].min()
+    with pytest.raises(InputError, match="criterion"):
+        select_orders(table, "nope")
+
+
+def test_cross_validation_is_held_out_and_seeded(default_data):
+    d = default_data
+    sz = d.scenario.image_size
+    a = cross_validate_orders(d.calibration, image_size=sz, folds=4, seed=3, candidate_orders=(2, 3))
+    b = cross_validate_orders(d.calibration, image_size=sz, folds=4, seed=3, candidate_orders=(2, 3))
+    assert len(a) == 16 and a.equals(b)
+    c = cross_validate_orders(d.calibration, image_size=sz, folds=4, seed=4, candidate_orders=(2, 3))
+    assert not a.equals(c)  # the folds, not only the points, determine the result
+
+
+def test_small_sets_leave_out_unfittable_orders(default_data):
+    d = default_data
+    small = d.calibration.subset(np.random.default_rng(0).choice(len(d.calibration), 26, replace=False))
+    with pytest.warns(UserWarning, match="cannot be fitted in every fold"):
+        table = cross_validate_orders(small, image_size=d.scenario.image_size, folds=5)
+    assert 0 < len(table) < 81
+    assert table[ORDER_COLUMNS].max().max() <= 3  # 25 coefficients of order 4 > 20 training points
+
+
+def test_kfold_indices_partition():
+    folds = kfold_indices(23, 5, seed=1)
+    assert sorted(np.concatenate(folds).tolist()) == list(range(23))
+    with pytest.raises(InputError, match="folds"):
+        kfold_indices(5, 6, seed=0)

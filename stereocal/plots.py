@@ -1,0 +1,169 @@
+"""Figures of the study. Every figure states its question in its title and has
+axes with units; :func:`save_figure` writes PNG and SVG reproducibly (no
+timestamps, fixed SVG ids), so re-running a notebook changes no tracked file
+unless a result changed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib as mpl
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .camera import distort_pixels
+from .io import study_path
+
+__all__ = ["save_figure", "use_study_style", "plot_rig_3d", "plot_distortion_field",
+           "plot_residual_field", "plot_error_fields", "plot_order_heatmaps", "plot_signed_errors",
+           "METHOD_COLORS", "METHOD_LABELS"]
+
+METHOD_COLORS = {"linear": "#d62728", "paper": "#1f77b4", "paper_fixed": "#17becf", "tsai": "#ff7f0e",
+                 "tsai_full": "#e377c2", "opencv": "#2ca02c", "opencv_k1": "#bcbd22", "oracle": "#7f7f7f",
+                 "iterative": "#9467bd", "improved": "#9467bd"}
+METHOD_LABELS = {"linear": "linear (DLT)", "paper": "paper's correction", "tsai": "Tsai two-step",
+                 "opencv": "OpenCV full model", "opencv_k1": "OpenCV k1 only", "oracle": "oracle (true cameras)",
+                 "improved": "improved variant"}
+
+
+def use_study_style() -> None:
+    """Matplotlib settings shared by all notebooks (deterministic SVG output)."""
+    mpl.rcParams.update({
+        "figure.dpi": 100, "savefig.dpi": 110, "figure.figsize": (7.5, 4.5),
+        "axes.grid": True, "grid.alpha": 0.3, "axes.titlesize": 11, "axes.labelsize": 10,
+        "legend.fontsize": 9, "svg.hashsalt": "stereocal", "svg.fonttype": "none",
+    })
+
+
+def save_figure(fig, name: str, folder=None) -> list[Path]:
+    """Write ``figures/<name>.png`` and ``.svg`` without run-dependent metadata."""
+    folder = Path(folder) if folder is not None else study_path("figures")
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+        path = folder / f"{name}.{ext}"
+        fig.savefig(path, metadata=meta, bbox_inches="tight")
+        paths.append(path)
+    return paths
+
+
+def plot_rig_3d(left, right, world, *, ax=None, title=None):
+    """The calibration block's points and both cameras' centres and viewing directions."""
+    if ax is None:
+        fig = plt.figure(figsize=(6.5, 5.5))
+        ax = fig.add_subplot(projection="3d")
+    ax.scatter(*world.T, s=3, c="k", alpha=0.5, label="feature points")
+    for cam, name, color in ((left, "left", "#1f77b4"), (right, "right", "#d62728")):
+        c = cam.center
+        ax.scatter(*c, s=40, c=color, label=f"{name} camera")
+        ax.plot(*np.column_stack([c, c + 150 * cam.R[2]]), c=color)
+    ax.set_xlabel("X (mm)")
+    ax.set_ylabel("Y (mm)")
+    ax.set_zlabel("Z (mm)")
+    ax.set_title(title or "Where are the cameras? The stereo rig and the calibration block")
+    ax.legend(loc="upper left")
+    ax.set_box_aspect((1, 1, 1))
+    return ax
+
+
+def _grid(image_size, n=25):
+    w, h = image_size
+    u, v = np.meshgrid(np.linspace(0, w - 1, n), np.linspace(0, h - 1, int(round(n * h / w))))
+    return np.column_stack([u.ravel(), v.ravel()]), u.shape
+
+
+def plot_distortion_field(camera, *, ax=None, title=None, n=25):
+    """Displacement from ideal to observed pixels over the whole image: arrows on a heat map."""
+    ax = ax or plt.subplots(figsize=(7, 5))[1]
+    ideal, shape = _grid(camera.image_size, n)
+    observed = distort_pixels(ideal, camera.K, camera.distortion)
+    disp = observed - ideal
+    mag = np.linalg.norm(disp, axis=1).reshape(shape)
+    w, h = camera.image_size
+    im = ax.imshow(mag, extent=(0, w, h, 0), cmap="viridis", origin="upper")
+    ax.quiver(ideal[:, 0], ideal[:, 1], disp[:, 0], disp[:, 1], color="w", angles="xy",
+              scale_units="xy", scale=0.25, width=0.003)
+    ax.plot(camera.intrinsics.cx, camera.intrinsics.cy, "r+", ms=12, label="principal point")
+    plt.colorbar(im, ax=ax, label="|displacement| (px)")
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    ax.set_title(title or "How far does the lens move each pixel? (arrows 4x)")
+    ax.legend(loc="lower right")
+    return ax
+
+
+def plot_residual_field(pixels, residuals, image_size, *, ax=None, title=None, scale=None, unit="px"):
+    """Residual vectors at their pixels (arrows), coloured by magnitude."""
+    ax = ax or plt.subplots(figsize=(7, 5))[1]
+    mag = np.linalg.norm(residuals, axis=1)
+    scale = scale or max(np.percentile(mag, 95) / 60.0, 1e-12)
+    q = ax.quiver(pixels[:, 0], pixels[:, 1], residuals[:, 0], residuals[:, 1], mag, angles="xy",
+                  scale_units="xy", scale=scale, cmap="plasma", width=0.003)
+    plt.colorbar(q, ax=ax, label=f"|residual| ({unit})")
+    w, h = image_size
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    ax.set_title(title or "Residuals")
+    return ax
+
+
+def plot_error_fields(pixels, fields: dict, image_size, *, title=None):
+    """Side-by-side scalar fields (e.g. true and fitted delta_u) at the same pixels."""
+    fig, axes = plt.subplots(1, len(fields), figsize=(4.2 * len(fields), 3.6), sharey=True)
+    vmax = max(np.abs(v).max() for v in fields.values())
+    w, h = image_size
+    for ax, (name, values) in zip(np.atleast_1d(axes), fields.items()):
+        sc = ax.scatter(pixels[:, 0], pixels[:, 1], c=values, s=8, cmap="RdBu_r", vmin=-vmax, vmax=vmax)
+        ax.set_xlim(0, w)
+        ax.set_ylim(h, 0)
+        ax.set_aspect("equal")
+        ax.set_title(name)
+        ax.set_xlabel("u (px)")
+    np.atleast_1d(axes)[0].set_ylabel("v (px)")
+    fig.colorbar(sc, ax=axes, label="px", shrink=0.9)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_order_heatmaps(table, *, value="rms_dist", title=None, unit="mm"):
+    """Error over the orders of each camera: left (P_L, Q_L) and right (P_R, Q_R),
+    each cell the best over the other camera's orders."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+    for ax, side, other in ((axes[0], "L", "R"), (axes[1], "R", "L")):
+        best = table.groupby([f"P_{side}", f"Q_{side}"])[value].min().unstack()
+        im = ax.imshow(best.values, cmap="viridis_r", origin="lower")
+        ax.set_xticks(range(best.shape[1]), best.columns)
+        ax.set_yticks(range(best.shape[0]), best.index)
+        ax.set_xlabel(f"Q_{side} (order of delta_v)")
+        ax.set_ylabel(f"P_{side} (order of delta_u)")
+        ax.set_title(f"{'left' if side == 'L' else 'right'} camera (best over {other} orders)")
+        for (i, j), val in np.ndenumerate(best.values):
+            ax.text(j, i, f"{val:.3f}", ha="center", va="center", color="w", fontsize=9)
+        fig.colorbar(im, ax=ax, label=f"{value} ({unit})")
+    fig.suptitle(title or "Which orders reconstruct best?")
+    fig.tight_layout()
+    return fig
+
+
+def plot_signed_errors(errors: dict, *, title=None, axis_names="XYZ"):
+    """The paper's Fig. 4 style: signed error of each test point per axis, one series per method."""
+    fig, axes = plt.subplots(len(axis_names), 1, figsize=(8, 2.2 * len(axis_names)), sharex=True)
+    for j, ax in enumerate(np.atleast_1d(axes)):
+        for name, e in errors.items():
+            x = np.arange(1, len(e) + 1)
+            ax.plot(x, e[:, j], marker="o", ms=3.5, lw=1, color=METHOD_COLORS.get(name),
+                    label=METHOD_LABELS.get(name, name))
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_ylabel(f"error in {axis_names[j]} (mm)")
+    np.atleast_1d(axes)[-1].set_xlabel("test point")
+    np.atleast_1d(axes)[0].legend(ncol=3, loc="upper left", bbox_to_anchor=(0, 1.45))
+    fig.suptitle(title or "Does the correction move the errors to zero? Signed error per test point", y=1.02)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,278 @@
+"""Tsai's two-step calibration and the OpenCV reference (stereocal.baselines)."""
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+from stereocal.baselines import (OpenCVCamera, TsaiCamera, fit_opencv_camera, fit_tsai_camera)
+from stereocal.camera import Camera, Intrinsics, project
+from stereocal.errors import DegenerateConfigurationError, InputError, StereocalError
+from stereocal.linear import fit_dlt
+from stereocal.methods import StereoModel, fit_method, per_camera_method
+from stereocal.scene import PAPER_IMAGE_SIZE, paper_rig
+
+from conftest import random_camera, seeds, world_cloud
+
+HAS_CORRECTION = importlib.util.find_spec("stereocal.correction") is not None
+
+
+def tsai_distort(ideal, center, kappa1, sx=1.0):
+    """Distorted pixels of ideal ones, Tsai's model with unit pixel pitch, by bisection.
+
+    Independent of the Newton iteration in :mod:`stereocal.baselines`: in sensor
+    coordinates ``((u - cx) / sx, v - cy)``, solves ``s + kappa1 r_u^2 s^3 = 1`` for
+    ``s = r_d / r_u`` on ``[0, 1.5]``, where the left side is increasing whenever
+    a root exists.
+    """
+    to_sensor = np.array([1.0 / sx, 1.0])
+    xu = (ideal - np.asarray(center)) * to_sensor
+    c = kappa1 * np.sum(xu**2, axis=1)
+    lo, hi = np.zeros_like(c), np.full_like(c, 1.5)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        above = mid + c * mid**3 > 1.0
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+    return center + xu * (0.5 * (lo + hi))[:, None] / to_sensor
+
+
+def tsai_truth(which: str):
+    """A Tsai camera on a pose of the paper's rig, and its pinhole :class:`Camera`.
+
+    ``"square"``: the left pose with square pixels (``sx = 1``); ``"paper"``: the
+    right camera's printed intrinsics (``alpha_x != alpha_y``, so ``sx != 1``).
+    Both have their true principal point away from the image centre and a
+    kappa1 that moves the image corners by about 2.5 %.
+    """
+    left, right = paper_rig()
+    if which == "square":
+        pose, intr = left, Intrinsics(3500.0, 3500.0, left.intrinsics.cx, left.intrinsics.cy)
+    else:
+        pose, intr = right, right.intrinsics
+    pinhole = Camera(intr, pose.R, pose.t, image_size=PAPER_IMAGE_SIZE)
+    f = intr.fy
+    truth = TsaiCamera(f=f, kappa1=0.2 / f**2, sx=intr.fx / intr.fy, R=pose.R, T=pose.t,
+                       center=(intr.cx, intr.cy), image_size=PAPER_IMAGE_SIZE)
+    return truth, pinhole
+
+
+def assert_same_tsai(fit: TsaiCamera, truth: TsaiCamera, rtol: float) -> None:
+    assert fit.f == pytest.approx(truth.f, rel=rtol)
+    assert fit.kappa1 == pytest.approx(truth.kappa1, rel=rtol)
+    assert fit.sx == pytest.approx(truth.sx, rel=rtol)
+    np.testing.assert_allclose(fit.R, truth.R, atol=rtol)
+    assert np.linalg.norm(fit.T - truth.T) <= rtol * np.linalg.norm(truth.T)
+
+
+# ------------------------------------------------------------------------------ Tsai
+
+
+@pytest.mark.parametrize("refine", ["standard", "full"])
+@pytest.mark.parametrize("which", ["square", "paper"])
+def test_tsai_recovers_truth_at_zero_noise(clean_data, which, refine):
+    truth, pinhole = tsai_truth(which)
+    world = clean_data.calibration.world
+    observed = tsai_distort(pinhole.project(world, distort=False), truth.center, truth.kappa1,
+                            truth.sx)
+    fit = fit_tsai_camera(world, observed, image_size=PAPER_IMAGE_SIZE, center=truth.center,
+                          refine=refine)
+    assert_same_tsai(fit, truth, 1e-6)
+    if which == "square":
+        assert fit.sx == pytest.approx(1.0, abs=1e-9)
+    assert fit.refine == refine
+    assert fit.rms < 1e-6
+    np.testing.assert_allclose(fit.M, pinhole.P, rtol=1e-6, atol=1e-6 * np.abs(pinhole.P).max())
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=seeds)
+def test_tsai_exact_on_random_cameras(seed):
+    rng = np.random.default_rng(seed)
+    cam = random_camera(rng)
+    world = world_cloud(rng, cam, 40)
+    f = cam.intrinsics.fy
+    truth = TsaiCamera(f=f, kappa1=rng.uniform(-0.2, 0.3) / f**2, sx=cam.intrinsics.fx / f,
+                       R=cam.R, T=cam.t, center=(cam.intrinsics.cx, cam.intrinsics.cy))
+    fit = fit_tsai_camera(world, truth.project(world), image_size=cam.image_size, center=truth.center)
+    assert_same_tsai(fit, truth, 1e-8)
+
+
+def test_tsai_project_and_correct_round_trip(clean_data):
+    truth, pinhole = tsai_truth("paper")
+    world = clean_data.calibration.world
+    ideal = pinhole.project(world, distort=False)
+    observed = truth.project(world)
+    # project inverts the lens as the independent bisection does ...
+    np.testing.assert_allclose(observed, tsai_distort(ideal, truth.center, truth.kappa1, truth.sx), atol=1e-9)
+    assert np.abs(observed - ideal).max() > 10.0  # ... and the lens is not a no-op
+    # ... correct undoes it, and M is the ideal pinhole camera
+    np.testing.assert_allclose(truth.correct(observed), ideal, atol=1e-9)
+    np.testing.assert_allclose(project(truth.M, world), ideal, atol=1e-9)
+    np.testing.assert_allclose(truth.project(world, distort=False), ideal, atol=1e-9)
+
+
+def test_tsai_distortion_sign_follows_tsai(clean_data):
+    """kappa1 > 0 pulls observed points toward the centre (barrel), OpenCV's k1 < 0."""
+    truth, _ = tsai_truth("square")
+    world = clean_data.calibration.world
+    c = np.asarray(truth.center)
+    r_observed = np.linalg.norm(truth.project(world) - c, axis=1)
+    r_ideal = np.linalg.norm(truth.project(world, distort=False) - c, axis=1)
+    assert np.all(r_observed <= r_ideal) and truth.kappa1 > 0
+
+
+def test_tsai_default_center_is_half_the_image_size(clean_data):
+    cam = fit_tsai_camera(clean_data.calibration.world, clean_data.calibration.left,
+                          image_size=(3026, 2166))
+    assert cam.center == (1513.0, 1083.0)
+    # the default rig's barrel lens: kappa1 > 0, and a far better fit than the DLT's
+    linear = project(fit_dlt(clean_data.calibration.world, clean_data.calibration.left),
+                     clean_data.calibration.world) - clean_data.calibration.left
+    assert cam.kappa1 > 0
+    assert 0 < cam.rms < 0.5 * np.sqrt(np.mean(np.sum(linear**2, axis=1)))
+
+
+def test_tsai_to_dict_is_json(clean_data):
+    cam = fit_tsai_camera(clean_data.calibration.world, clean_data.calibration.left,
+                          image_size=PAPER_IMAGE_SIZE)
+    d = json.loads(json.dumps(cam.to_dict()))
+    assert d["model"] == "tsai" and d["refine"] == "standard"
+    np.testing.assert_array_equal(d["M"], cam.M)
+    rebuilt = TsaiCamera(**{k: d[k] for k in ("f", "kappa1", "sx", "R", "T", "center",
+                                              "pixel_size", "image_size")})
+    np.testing.assert_allclose(rebuilt.M, cam.M)
+
+
+def test_tsai_refuses_coplanar_points(clean_data):
+    world = clean_data.calibration.world
+    face = world[:, 2] == 0
+    with pytest.raises(DegenerateConfigurationError, match="coplanar"):
+        fit_tsai_camera(world[face], clean_data.calibration.left[face], image_size=PAPER_IMAGE_SIZE)
+
+
+def test_tsai_refuses_too_few_points(clean_data):
+    w, uv = clean_data.calibration.world[:6], clean_data.calibration.left[:6]
+    with pytest.raises(DegenerateConfigurationError, match="at least 7"):
+        fit_tsai_camera(w, uv, image_size=PAPER_IMAGE_SIZE)
+
+
+def test_tsai_refuses_left_handed_world(clean_data):
+    world = clean_data.calibration.world
+    with pytest.raises(DegenerateConfigurationError, match="left-handed"):
+        fit_tsai_camera(world * [-1.0, 1.0, 1.0], clean_data.calibration.left,
+                        image_size=PAPER_IMAGE_SIZE)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"refine": "fast"}, "refine"),
+    ({"image_size": (3026,)}, "image_size"),
+    ({"image_size": (-1, 2166)}, "image_size"),
+    ({"pixel_size": (0.0, 1.0)}, "pixel_size"),
+    ({"center": (1.0, np.nan)}, "center"),
+])
+def test_tsai_rejects_bad_options(clean_data, change, message):
+    options = {"image_size": PAPER_IMAGE_SIZE, **change}
+    with pytest.raises(InputError, match=message):
+        fit_tsai_camera(clean_data.calibration.world, clean_data.calibration.left, **options)
+
+
+def test_tsai_rejects_bad_points(clean_data):
+    world, uv = clean_data.calibration.world, clean_data.calibration.left.copy()
+    uv[3, 1] = np.nan
+    with pytest.raises(InputError, match="image.*NaN"):
+        fit_tsai_camera(world, uv, image_size=PAPER_IMAGE_SIZE)
+    with pytest.raises(InputError, match="same number of rows"):
+        fit_tsai_camera(world[:-1], clean_data.calibration.left, image_size=PAPER_IMAGE_SIZE)
+    with pytest.raises(InputError, match=r"world.*\(N, 3\)"):
+        fit_tsai_camera(world[:, :2], clean_data.calibration.left, image_size=PAPER_IMAGE_SIZE)
+
+
+# ---------------------------------------------------------------------------- OpenCV
+
+
+def test_opencv_full_model_recovers_the_default_rig(clean_data):
+    d = clean_data
+    for cam, uv, test_uv in ((d.left, d.calibration.left, d.test.left),
+                             (d.right, d.calibration.right, d.test.right)):
+        fit = fit_opencv_camera(d.calibration.world, uv, image_size=d.scenario.image_size)
+        # OpenCV rounds the points to float32 internally: ~5e-5 px of quantisation
+        assert fit.rms < 1e-4
+        np.testing.assert_allclose(fit.K, cam.K, rtol=1e-6, atol=1e-12)
+        # k2 and k3 trade off against each other, so they are looser; the
+        # pixel-level comparisons below check the lens as a whole
+        dist_error = np.abs(fit.dist - cam.distortion.as_opencv())
+        assert np.all(dist_error <= [1e-5, 2e-4, 1e-7, 1e-7, 1e-3]), dist_error
+        np.testing.assert_allclose(fit.R, cam.R, atol=1e-6)
+        np.testing.assert_allclose(fit.t, cam.t, atol=1e-3)
+        np.testing.assert_allclose(fit.correct(test_uv), cam.undistort(test_uv), atol=2e-4)
+        np.testing.assert_allclose(fit.project(d.test.world), test_uv, atol=2e-4)
+
+
+def test_opencv_correct_matches_camera_undistort(clean_data):
+    """With the true parameters, correct() is Camera.undistort (same lens convention)."""
+    d = clean_data
+    cam = OpenCVCamera(K=d.left.K, dist=d.left.distortion.as_opencv(), R=d.left.R, t=d.left.t,
+                       rms=0.0, model="full", image_size=d.scenario.image_size)
+    np.testing.assert_allclose(cam.correct(d.calibration.left), d.left.undistort(d.calibration.left),
+                               atol=1e-6)
+    np.testing.assert_allclose(cam.project(d.calibration.world), d.calibration.left, atol=1e-6)
+    np.testing.assert_allclose(cam.M, d.left.P, rtol=1e-12)
+    np.testing.assert_allclose(cam.as_camera().project(d.test.world), d.left.project(d.test.world))
+
+
+def test_opencv_k1_model_frees_only_k1(clean_data):
+    d = clean_data
+    fit = fit_opencv_camera(d.calibration.world, d.calibration.left,
+                            image_size=d.scenario.image_size, model="k1")
+    assert fit.model == "k1"
+    assert fit.dist[0] < 0 and np.all(fit.dist[1:] == 0)
+    assert 0 < fit.rms < 1.0  # the default lens has k2 and tangential terms it cannot fit
+    d_json = json.loads(json.dumps(fit.to_dict()))
+    assert d_json["model"] == "opencv_k1" and d_json["distortion"]["k2"] == 0
+    np.testing.assert_array_equal(d_json["M"], fit.M)
+
+
+def test_opencv_rejects_bad_input(clean_data):
+    d = clean_data
+    with pytest.raises(StereocalError, match="model.*'rational'"):
+        fit_opencv_camera(d.calibration.world, d.calibration.left,
+                          image_size=d.scenario.image_size, model="rational")
+    face = d.calibration.world[:, 0] == 0
+    with pytest.raises(DegenerateConfigurationError, match="coplanar"):
+        fit_opencv_camera(d.calibration.world[face], d.calibration.left[face],
+                          image_size=d.scenario.image_size)
+
+
+# ------------------------------------------------- stereo reconstruction through methods
+
+
+def _finite_reconstruction(model: StereoModel, data) -> np.ndarray:
+    X = model.reconstruct_points(data.test)
+    assert X.shape == (len(data.test), 3) and np.all(np.isfinite(X))
+    return np.linalg.norm(model.reconstruct_points(data.test_true) - data.test.world, axis=1).mean()
+
+
+@pytest.mark.parametrize("fitter, options", [(fit_tsai_camera, {}), (fit_opencv_camera, {}),
+                                             (fit_opencv_camera, {"model": "k1"})])
+def test_per_camera_method_reconstructs(default_data, fitter, options):
+    d = default_data
+    left, right, info = per_camera_method(fitter)(d.calibration, image_size=d.scenario.image_size,
+                                                  **options)
+    error = _finite_reconstruction(StereoModel("baseline", left, right, info), d)
+    linear = fit_method("linear", d.calibration, image_size=d.scenario.image_size)
+    # calibration error alone (noise-free test pixels): far below the linear model's
+    assert error < 0.5 * _finite_reconstruction(linear, d)
+
+
+@pytest.mark.skipif(not HAS_CORRECTION, reason="stereocal.correction (needed by the registry) missing")
+@pytest.mark.parametrize("name", ["tsai", "opencv", "opencv_k1"])
+def test_fit_method_reconstructs(default_data, name, capsys):
+    d = default_data
+    model = fit_method(name, d.calibration, image_size=d.scenario.image_size)
+    assert model.name == name
+    _finite_reconstruction(model, d)
+    json.dumps(model.to_dict())
+    assert capsys.readouterr() == ("", "")

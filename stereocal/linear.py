@@ -26,7 +26,7 @@ from .errors import DegenerateConfigurationError, IllConditionedError
 from .validation import (as_matrix, as_points, check_duplicates, check_not_coplanar,
                          check_same_length)
 
-__all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "Decomposition", "decompose_projection",
+__all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition", "decompose_projection",
            "normalize_projection", "MIN_DLT_POINTS"]
 
 MIN_DLT_POINTS = 6
@@ -74,6 +74,20 @@ def dlt_conditioning(world: np.ndarray, image: np.ndarray) -> float:
     A = dlt_design_matrix(world @ Tw[:3, :3].T + Tw[:3, 3], image @ Ti[:2, :2].T + Ti[:2, 2])
     s = np.linalg.svd(A, compute_uv=False)
     return float(s[-2] / s[0])
+
+
+def dlt_condition_numbers(world, image) -> dict:
+    """Condition numbers of the two formulations of eq. (5) for these points.
+
+    ``"paper"``: the 2N x 11 least-squares matrix in raw units (world mm, pixels);
+    ``"normalized"``: Hartley's normalised 2N x 12 system, ``sigma_1 / sigma_11``
+    (the 12th singular value is the residual, not a direction of the solution).
+    """
+    world = as_points(world, "world", 3, min_count=MIN_DLT_POINTS)
+    image = as_points(image, "image", 2, min_count=MIN_DLT_POINTS)
+    check_same_length(world=world, image=image)
+    raw = np.linalg.cond(dlt_design_matrix(world, image)[:, :11])
+    return {"paper": float(raw), "normalized": float(1.0 / dlt_conditioning(world, image))}
 
 
 def _orient(M: np.ndarray, world: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ Methods are fitted by name with :func:`fit_method`:
 ``linear``     DLT on all calibration points (eq. 5), no correction
 ``paper``      the paper's polynomial correction (Section 4), see :mod:`.correction`
 ``tsai``       Tsai's two-step calibration with kappa1, see :mod:`.baselines`
+``tsai_full``  the same followed by a full refinement of all parameters
 ``opencv``     ``cv2.calibrateCamera``, full Brown-Conrady model
 ``opencv_k1``  ``cv2.calibrateCamera`` with k1 only (a Tsai-like reference)
 ``oracle``     the true cameras (synthetic data only): the noise floor
@@ -102,12 +103,13 @@ def _registry() -> dict[str, Callable]:
         "linear": per_camera_method(fit_linear_camera),
         "paper": correction.fit_paper_stereo,
         "tsai": per_camera_method(baselines.fit_tsai_camera),
+        "tsai_full": per_camera_method(lambda w, i, **kw: baselines.fit_tsai_camera(w, i, refine="full", **kw)),
         "opencv": per_camera_method(baselines.fit_opencv_camera),
         "opencv_k1": per_camera_method(lambda w, i, **kw: baselines.fit_opencv_camera(w, i, model="k1", **kw)),
     }
 
 
-METHOD_NAMES = ("linear", "paper", "tsai", "opencv", "opencv_k1", "oracle")
+METHOD_NAMES = ("linear", "paper", "tsai", "tsai_full", "opencv", "opencv_k1", "oracle")
 
 
 def fit_method(name: str, calibration: StereoPoints, *, image_size, truth=None, **options) -> StereoModel:

@@ -17,7 +17,7 @@ from .io import study_path
 
 __all__ = ["save_figure", "use_study_style", "plot_rig_3d", "plot_distortion_field",
            "plot_residual_field", "plot_error_fields", "plot_order_heatmaps", "plot_signed_errors",
-           "METHOD_COLORS", "METHOD_LABELS"]
+           "plot_image_points", "plot_scan", "METHOD_COLORS", "METHOD_LABELS"]
 
 METHOD_COLORS = {"linear": "#d62728", "paper": "#1f77b4", "paper_fixed": "#17becf", "tsai": "#ff7f0e",
                  "tsai_full": "#e377c2", "opencv": "#2ca02c", "opencv_k1": "#bcbd22", "oracle": "#7f7f7f",
@@ -73,7 +73,7 @@ def _grid(image_size, n=25):
     return np.column_stack([u.ravel(), v.ravel()]), u.shape
 
 
-def plot_distortion_field(camera, *, ax=None, title=None, n=25):
+def plot_distortion_field(camera, *, ax=None, title=None, n=15):
     """Displacement from ideal to observed pixels over the whole image: arrows on a heat map."""
     ax = ax or plt.subplots(figsize=(7, 5))[1]
     ideal, shape = _grid(camera.image_size, n)
@@ -83,14 +83,14 @@ def plot_distortion_field(camera, *, ax=None, title=None, n=25):
     w, h = camera.image_size
     im = ax.imshow(mag, extent=(0, w, h, 0), cmap="viridis", origin="upper")
     ax.quiver(ideal[:, 0], ideal[:, 1], disp[:, 0], disp[:, 1], color="w", angles="xy",
-              scale_units="xy", scale=0.25, width=0.003)
+              scale_units="xy", scale=1.0, width=0.003)
     ax.plot(camera.intrinsics.cx, camera.intrinsics.cy, "r+", ms=12, label="principal point")
     plt.colorbar(im, ax=ax, label="|displacement| (px)")
     ax.set_xlim(0, w)
     ax.set_ylim(h, 0)
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
-    ax.set_title(title or "How far does the lens move each pixel? (arrows 4x)")
+    ax.set_title(title or "How far does the lens move each pixel? (arrows to scale)")
     ax.legend(loc="lower right")
     return ax
 
@@ -167,3 +167,49 @@ def plot_signed_errors(errors: dict, *, title=None, axis_names="XYZ"):
     fig.suptitle(title or "Does the correction move the errors to zero? Signed error per test point", y=1.02)
     fig.tight_layout()
     return fig
+
+
+def plot_image_points(data, *, title=None):
+    """Calibration and test points as each camera sees them, inside the image frame."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    for ax, side in zip(axes, ("left", "right")):
+        cam = getattr(data, side)
+        w, h = cam.image_size
+        ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.2, color="k"))
+        cal = getattr(data.calibration, side)
+        test = getattr(data.test, side)
+        ax.scatter(cal[:, 0], cal[:, 1], s=4, c="#1f77b4", label=f"calibration ({len(cal)})")
+        ax.scatter(test[:, 0], test[:, 1], s=18, marker="x", c="#d62728", label=f"test ({len(test)})")
+        ax.plot(w / 2, h / 2, "k+", ms=14, label="image centre")
+        ax.set_xlim(-50, w + 50)
+        ax.set_ylim(h + 50, -50)
+        ax.set_aspect("equal")
+        ax.set_xlabel("u (px)")
+        ax.set_title(f"{side} image")
+    axes[0].set_ylabel("v (px)")
+    axes[0].legend(loc="upper left", fontsize=8)
+    fig.suptitle(title or "What does each camera see? Feature points of the block in both images")
+    fig.tight_layout()
+    return fig
+
+
+def plot_scan(summary, *, xlabel, title, ylabel="mean 3-D error (mm)", logy=False, ax=None,
+              band: bool = True):
+    """Mean over seeds of a statistic against a parameter, per method, with a spread band.
+
+    ``summary`` is :func:`stereocal.experiments.summarise_scan` output (``value``,
+    ``method``, ``mean``, ``std``, ``q25``, ``q75``).
+    """
+    ax = ax or plt.subplots(figsize=(7.5, 4.5))[1]
+    for method, g in summary.groupby("method", sort=False):
+        color = METHOD_COLORS.get(method)
+        ax.plot(g["value"], g["mean"], marker="o", ms=4, color=color, label=METHOD_LABELS.get(method, method))
+        if band and "q25" in g:
+            ax.fill_between(g["value"], g["q25"], g["q75"], color=color, alpha=0.15, lw=0)
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    return ax

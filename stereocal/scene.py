@@ -33,7 +33,7 @@ from .points import StereoPoints
 __all__ = [
     "PAPER_M_LEFT", "PAPER_M_RIGHT", "PAPER_INTRINSICS_LEFT", "PAPER_INTRINSICS_RIGHT",
     "PAPER_IMAGE_SIZE", "paper_rig", "cube_points", "visible_mask", "Scenario",
-    "SyntheticStereo", "generate", "write_scenario",
+    "SyntheticStereo", "generate", "write_scenario", "describe_rig",
 ]
 
 # Section 4, step 3, as extracted (m13 of M_l is doubtful: it repeats m23).
@@ -239,3 +239,19 @@ def write_scenario(data: SyntheticStereo, folder, *, stem: str = "scenario") -> 
                        extra={"scenario": data.scenario.to_dict(), "units": {"world": "mm", "image": "px"}})
     paths.append(path)
     return paths
+
+
+def describe_rig(left: Camera, right: Camera):
+    """A table of the two cameras: intrinsics, distance, baseline and lens (for notebooks)."""
+    import pandas as pd
+
+    rows = {}
+    for name, cam in (("left", left), ("right", right)):
+        i, d = cam.intrinsics, cam.distortion
+        rows[name] = {"alpha_x (px)": i.fx, "alpha_y (px)": i.fy, "u0 (px)": i.cx, "v0 (px)": i.cy,
+                      "distance to origin (mm)": float(np.linalg.norm(cam.center)),
+                      "k1": d.k1, "k2": d.k2, "p1": d.p1, "p2": d.p2, "k3": d.k3}
+    table = pd.DataFrame(rows)
+    baseline = float(np.linalg.norm(left.center - right.center))
+    angle = float(np.degrees(np.arccos(np.clip(left.R[2] @ right.R[2], -1, 1))))
+    return table, {"baseline (mm)": baseline, "angle between optical axes (deg)": angle}

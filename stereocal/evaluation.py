@@ -11,7 +11,7 @@ from .points import StereoPoints
 from .sweep import error_statistics, kfold_indices
 
 __all__ = ["held_out_errors", "held_out_statistics", "summary_statistics", "default_folds",
-           "test_set_statistics"]
+           "test_set_statistics", "decomposition_table", "rotation_angle_deg"]
 
 
 def default_folds(n_points: int, *, loo_limit: int = 100) -> int:
@@ -57,3 +57,34 @@ def held_out_statistics(name: str, points: StereoPoints, **kwargs) -> dict:
 def test_set_statistics(model, test: StereoPoints) -> dict:
     """:func:`~stereocal.sweep.error_statistics` of a fitted model on a test set."""
     return error_statistics(model.reconstruct_points(test), test.world)
+
+
+def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Angle of the rotation ``R_a R_b^T`` in degrees (0 when equal)."""
+    c = (np.trace(R_a @ R_b.T) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+def decomposition_table(matrices: dict, truth=None, *, method: str = "rq"):
+    """Intrinsics and pose decomposed from each named M, beside the truth if given.
+
+    Rows: ``fx, fy, cx, cy, skew`` (px), ``rotation error (deg)`` and
+    ``centre error (mm)`` against ``truth`` (a :class:`~stereocal.camera.Camera`).
+    """
+    import pandas as pd
+
+    from .linear import decompose_projection
+
+    cols = {}
+    if truth is not None:
+        i = truth.intrinsics
+        cols["truth"] = {"fx": i.fx, "fy": i.fy, "cx": i.cx, "cy": i.cy, "skew": 0.0,
+                         "rotation error (deg)": 0.0, "centre error (mm)": 0.0}
+    for name, M in matrices.items():
+        d = decompose_projection(M, method=method)
+        row = {"fx": d.fx, "fy": d.fy, "cx": d.cx, "cy": d.cy, "skew": d.skew}
+        if truth is not None:
+            row["rotation error (deg)"] = rotation_angle_deg(d.R, truth.R)
+            row["centre error (mm)"] = float(np.linalg.norm(d.center - truth.center))
+        cols[name] = row
+    return pd.DataFrame(cols)

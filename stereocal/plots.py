@@ -17,7 +17,7 @@ from .io import study_path
 
 __all__ = ["save_figure", "use_study_style", "plot_rig_3d", "plot_distortion_field",
            "plot_residual_field", "plot_error_fields", "plot_order_heatmaps", "plot_signed_errors",
-           "plot_image_points", "plot_scan", "METHOD_COLORS", "METHOD_LABELS"]
+           "plot_image_points", "plot_scan", "plot_residual_vs_radius", "METHOD_COLORS", "METHOD_LABELS"]
 
 METHOD_COLORS = {"linear": "#d62728", "paper": "#1f77b4", "paper_fixed": "#17becf", "tsai": "#ff7f0e",
                  "tsai_full": "#e377c2", "opencv": "#2ca02c", "opencv_k1": "#bcbd22", "oracle": "#7f7f7f",
@@ -212,4 +212,17 @@ def plot_scan(summary, *, xlabel, title, ylabel="mean 3-D error (mm)", logy=Fals
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.legend(fontsize=8)
+    return ax
+
+
+def plot_residual_vs_radius(pixels, residuals, center, *, ax=None, title=None, label=None, color=None):
+    """|residual| of each point against its distance from ``center`` in the image."""
+    ax = ax or plt.subplots(figsize=(7, 4))[1]
+    r = np.linalg.norm(np.asarray(pixels) - np.asarray(center), axis=1)
+    ax.scatter(r, np.linalg.norm(residuals, axis=1), s=6, alpha=0.6, label=label, color=color)
+    ax.set_xlabel("distance from the image centre (px)")
+    ax.set_ylabel("|reprojection residual| (px)")
+    ax.set_title(title or "Does the residual grow toward the image edges?")
+    if label:
+        ax.legend()
     return ax

@@ -113,22 +113,30 @@ def plot_residual_field(pixels, residuals, image_size, *, ax=None, title=None, s
     return ax
 
 
-def plot_error_fields(pixels, fields: dict, image_size, *, title=None):
-    """Side-by-side scalar fields (e.g. true and fitted delta_u) at the same pixels."""
-    fig, axes = plt.subplots(1, len(fields), figsize=(4.2 * len(fields), 3.6), sharey=True)
-    vmax = max(np.abs(v).max() for v in fields.values())
+def plot_error_fields(pixels, fields: dict, image_size, *, title=None, own_scale=()):
+    """Side-by-side scalar fields (e.g. true and fitted delta_u, px) at the same pixels.
+
+    Fields share one symmetric colour scale, except those named in ``own_scale``
+    (e.g. a small residual), which get their own.
+    """
+    fig, axes = plt.subplots(1, len(fields), figsize=(4.3 * len(fields), 3.8), sharey=True)
+    axes = np.atleast_1d(axes)
+    shared = [v for k, v in fields.items() if k not in own_scale]
+    vmax_shared = max(np.abs(v).max() for v in shared) if shared else None
     w, h = image_size
-    for ax, (name, values) in zip(np.atleast_1d(axes), fields.items()):
+    for ax, (name, values) in zip(axes, fields.items()):
+        vmax = np.abs(values).max() if name in own_scale else vmax_shared
         sc = ax.scatter(pixels[:, 0], pixels[:, 1], c=values, s=8, cmap="RdBu_r", vmin=-vmax, vmax=vmax)
         ax.set_xlim(0, w)
         ax.set_ylim(h, 0)
         ax.set_aspect("equal")
         ax.set_title(name)
         ax.set_xlabel("u (px)")
-    np.atleast_1d(axes)[0].set_ylabel("v (px)")
-    fig.colorbar(sc, ax=axes, label="px", shrink=0.9)
+        fig.colorbar(sc, ax=ax, label="px", shrink=0.8)
+    axes[0].set_ylabel("v (px)")
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
     return fig
 
 
@@ -139,13 +147,16 @@ def plot_order_heatmaps(table, *, value="rms_dist", title=None, unit="mm"):
     for ax, side, other in ((axes[0], "L", "R"), (axes[1], "R", "L")):
         best = table.groupby([f"P_{side}", f"Q_{side}"])[value].min().unstack()
         im = ax.imshow(best.values, cmap="viridis_r", origin="lower")
+        ax.grid(False)
+        lo, hi = np.nanmin(best.values), np.nanmax(best.values)
         ax.set_xticks(range(best.shape[1]), best.columns)
         ax.set_yticks(range(best.shape[0]), best.index)
         ax.set_xlabel(f"Q_{side} (order of delta_v)")
         ax.set_ylabel(f"P_{side} (order of delta_u)")
         ax.set_title(f"{'left' if side == 'L' else 'right'} camera (best over {other} orders)")
         for (i, j), val in np.ndenumerate(best.values):
-            ax.text(j, i, f"{val:.3f}", ha="center", va="center", color="w", fontsize=9)
+            light = (val - lo) < 0.5 * (hi - lo)  # viridis_r is light at the low end
+            ax.text(j, i, f"{val:.3f}", ha="center", va="center", color="k" if light else "w", fontsize=9)
         fig.colorbar(im, ax=ax, label=f"{value} ({unit})")
     fig.suptitle(title or "Which orders reconstruct best?")
     fig.tight_layout()

@@ -174,6 +174,8 @@ def plot_signed_errors(errors: dict, *, title=None, axis_names="XYZ"):
         ax.axhline(0, color="k", lw=0.8)
         ax.set_ylabel(f"error in {axis_names[j]} (mm)")
     np.atleast_1d(axes)[-1].set_xlabel("test point")
+    n = len(next(iter(errors.values())))
+    np.atleast_1d(axes)[-1].set_xticks(np.arange(1, n + 1, max(1, n // 20)))
     np.atleast_1d(axes)[0].legend(ncol=3, loc="upper left", bbox_to_anchor=(0, 1.45))
     fig.suptitle(title or "Does the correction move the errors to zero? Signed error per test point", y=1.02)
     fig.tight_layout()

@@ -7,6 +7,14 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
+# The study's matrices are small (at most a few thousand rows): BLAS threads only
+# add overhead on a 2-core machine (4-5x slower fits), so every target runs
+# single-threaded. Results do not depend on it beyond the last bits, which the
+# notebooks' rounding absorbs.
+export OPENBLAS_NUM_THREADS := 1
+export OMP_NUM_THREADS := 1
+export MKL_NUM_THREADS := 1
+
 .PHONY: reproduce test env bench lab clean
 
 $(STAMP): environment.txt pyproject.toml

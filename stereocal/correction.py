@@ -409,7 +409,8 @@ def _relative_change(A: np.ndarray, B: np.ndarray) -> float:
 
 
 def fit_paper_stereo(calibration, *, image_size=None, orders="cv", candidate_orders=(2, 3, 4),
-                     folds: int = 5, seed: int = 0, n_central: int | None = 21, basis: str = "tensor",
+                     folds: int = 5, seed: int = 0, n_central: int | None | str = 21,
+                     candidate_n_central=(21, 50, 100, 200), basis: str = "tensor",
                      scaling: str = "image", dlt: str = "paper", max_condition: float = MAX_CONDITION,
                      iterations: int = 1):
     """Calibrate both cameras by the paper's method, choosing the orders if asked.
@@ -423,21 +424,31 @@ def fit_paper_stereo(calibration, *, image_size=None, orders="cv", candidate_ord
         on the calibration points themselves (see :mod:`stereocal.sweep`).
         Combinations that cannot be fitted (more coefficients than points) are
         skipped with a warning when choosing automatically.
+    n_central : int, None or "cv"
+        Central points of step 1 (None: all points). ``"cv"`` chooses it among
+        ``candidate_n_central`` together with the orders, by cross-validation
+        (needs ``orders="cv"``); this is not in the paper (see notebook 07).
 
     Returns
     -------
     left, right : PaperCamera
     info : dict
-        ``orders`` and, when chosen, ``selection`` and the rule used.
+        ``orders``, ``n_central`` and, when chosen, ``selection`` and the rule used.
     """
-    from .sweep import choose_orders
+    from .sweep import choose_orders, choose_orders_and_central
 
     info: dict = {}
-    if isinstance(orders, str):
-        chosen, how = choose_orders(calibration, rule=orders, image_size=image_size,
-                                    candidate_orders=candidate_orders, folds=folds, seed=seed,
-                                    n_central=n_central, basis=basis, scaling=scaling, dlt=dlt,
-                                    max_condition=max_condition)
+    common = dict(image_size=image_size, basis=basis, scaling=scaling, dlt=dlt, max_condition=max_condition)
+    if n_central == "cv":
+        if orders != "cv":
+            raise InputError("n_central: 'cv' chooses it together with the orders; use orders='cv'")
+        n_central, chosen, how = choose_orders_and_central(
+            calibration, candidate_n_central=candidate_n_central, candidate_orders=candidate_orders,
+            folds=folds, seed=seed, **common)
+        info["selection"] = how
+    elif isinstance(orders, str):
+        chosen, how = choose_orders(calibration, rule=orders, candidate_orders=candidate_orders, folds=folds,
+                                    seed=seed, n_central=n_central, **common)
         info["selection"] = how
     else:
         try:
@@ -447,9 +458,9 @@ def fit_paper_stereo(calibration, *, image_size=None, orders="cv", candidate_ord
         if len(chosen) != 4:
             raise InputError(f"orders: expected four orders (P_L, Q_L, P_R, Q_R), got {orders!r}")
     PL, QL, PR, QR = chosen
-    opts = dict(image_size=image_size, n_central=n_central, basis=basis, scaling=scaling, dlt=dlt,
-                max_condition=max_condition, iterations=iterations)
+    opts = dict(n_central=n_central, iterations=iterations, **common)
     left = fit_paper_camera(calibration.world, calibration.left, order_u=PL, order_v=QL, **opts)
     right = fit_paper_camera(calibration.world, calibration.right, order_u=PR, order_v=QR, **opts)
     info["orders"] = {"left": {"P": PL, "Q": QL}, "right": {"P": PR, "Q": QR}}
+    info["n_central"] = {"requested": n_central, "left": int(len(left.central)), "right": int(len(right.central))}
     return left, right, info

@@ -15,12 +15,13 @@ import numpy as np
 import pandas as pd
 
 from .methods import fit_method
-from .scene import Scenario, SyntheticStereo, generate
+from .scene import Scenario, SyntheticStereo, cube_points, generate, observe_points, visible_mask
 from .sweep import error_statistics
 
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "PAPER_FIG4", "fig4_summary",
-           "fig4_verdict"]
+           "fig4_verdict", "scan_options", "extrapolation_split", "off_surface_split", "scan_transform",
+           "monte_carlo_seeds"]
 
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
@@ -187,3 +188,85 @@ def fig4_verdict(summary: pd.DataFrame, *, linear: str = "linear", corrected: st
         out.append(f"[{yes(cor['mean 3-D'] < ts['mean 3-D'])}] corrected better than two-step Tsai: "
                    f"{cor['mean 3-D']:.4f} vs {ts['mean 3-D']:.4f} mm")
     return out
+
+
+def scan_options(option: str, values: Sequence, method: str = "paper", *, fixed: dict | None = None,
+                 base: Scenario = Scenario(n_test=0), seeds: Sequence[int] = (0,), on: str = "test",
+                 progress: bool = False) -> pd.DataFrame:
+    """Held-out error of one method as one of its options varies, over seeds.
+
+    Same long-table layout as :func:`scan`, with ``param = option`` and the
+    method label ``method``; ``value`` holds the option's value as text when it
+    is not a number (e.g. ``None`` for "all points").
+    """
+    frames = []
+    for seed in seeds:
+        data = generate(replace(base, seed=int(seed)))
+        methods = {str(v): (method, {**(fixed or {}), option: v}) for v in values}
+        table = evaluate_methods(data, methods, on=on)
+        frames.append(table.rename(columns={"method": "value"}).assign(param=option, seed=int(seed), method=method))
+        if progress:
+            print(f"seed {seed}: done ({len(values)} values of {option})", flush=True)
+    out = pd.concat(frames, ignore_index=True)
+    return out[["param", "value", "seed", "method"] + [c for c in out.columns
+                                                       if c not in ("param", "value", "seed", "method")]]
+
+
+def extrapolation_split(data: SyntheticStereo, calibration_extent: float) -> SyntheticStereo:
+    """Calibrate only on points within ``calibration_extent`` of the block's corner; test outside.
+
+    Calibration points keep every world coordinate <= ``calibration_extent``
+    (a smaller block around the corner, which images near the centre); test
+    points are the test points with some coordinate beyond it, so the test
+    pixels lie outside the image region the calibration covered.
+    """
+    inside = (data.calibration.world <= calibration_extent + 1e-9).all(axis=1)
+    outside = (data.test.world > calibration_extent + 1e-9).any(axis=1)
+    return replace(data, calibration=data.calibration.subset(inside), test=data.test.subset(outside),
+                   calibration_true=data.calibration_true.subset(inside), test_true=data.test_true.subset(outside))
+
+
+def off_surface_split(data: SyntheticStereo, distance: float, *, seed_offset: int = 7919) -> SyntheticStereo:
+    """Replace the test points by points ``distance`` mm in front of the block's faces.
+
+    The calibration points all lie on the three faces; these test points sit
+    off them (along each face's outward normal), where a correction that is a
+    function of the pixel alone is not guaranteed to be right. Points both
+    cameras see are kept; noise is drawn from the scenario's seed plus
+    ``seed_offset``.
+    """
+    sc = data.scenario
+    pts, normals = cube_points(sc.cube_size, sc.spacing, offset=0.5 * sc.spacing)
+    moved = pts + distance * normals
+    keep = (visible_mask(data.left, moved, normals, margin=sc.margin)
+            & visible_mask(data.right, moved, normals, margin=sc.margin))
+    rng = np.random.default_rng(sc.seed + seed_offset)
+    noisy, true = observe_points(data.left, data.right, moved[keep], sc.noise_sigma, rng)
+    return replace(data, test=noisy, test_true=true)
+
+
+def scan_transform(name: str, values: Sequence, transform, methods=DEFAULT_METHODS, *,
+                   base: Scenario = Scenario(n_test=0), seeds: Sequence[int] = (0,),
+                   progress: bool = False) -> pd.DataFrame:
+    """Like :func:`scan`, but each value transforms the generated data (``transform(data, value)``),
+    e.g. :func:`extrapolation_split` or :func:`off_surface_split`."""
+    frames = []
+    values = list(values)
+    for i, value in enumerate(values):
+        for seed in seeds:
+            data = transform(generate(replace(base, seed=int(seed))), value)
+            frames.append(evaluate_methods(data, methods).assign(param=name, value=value, seed=int(seed),
+                                                                 n_test=len(data.test),
+                                                                 n_calibration=len(data.calibration)))
+        if progress:
+            print(f"{name} = {value}: {i + 1}/{len(values)} values done ({len(seeds)} seeds each)", flush=True)
+    out = pd.concat(frames, ignore_index=True)
+    return out[["param", "value", "seed"] + [c for c in out.columns if c not in ("param", "value", "seed")]]
+
+
+def monte_carlo_seeds(default: int = 8, full: int = 50, env: str = "STEREOCAL_FULL_MC") -> range:
+    """Seeds of a Monte Carlo run: ``default`` of them, or ``full`` if the environment
+    variable ``env`` is set to 1 (the documented switch for the full run)."""
+    import os
+
+    return range(full if os.environ.get(env) == "1" else default)

@@ -18,7 +18,7 @@ from .errors import DataFileError
 from .points import StereoPoints
 
 __all__ = ["POINT_COLUMNS", "read_points_csv", "write_points_csv", "read_table_csv",
-           "write_json", "read_json", "write_cameras_json", "read_cameras_json", "study_path"]
+           "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 
@@ -111,6 +111,15 @@ def write_points_csv(path, points: StereoPoints, extra: dict[str, np.ndarray] | 
 def _fmt(value: float, decimals: int) -> str:
     text = f"{value:.{decimals}f}"
     return "0." + "0" * decimals if text.lstrip("-").strip("0.") == "" else text
+
+
+def write_table(table, name: str, *, folder=None, decimals: int = 6) -> Path:
+    """Write a pandas table as ``data/<name>.csv`` with fixed decimals (stable bytes)."""
+    folder = Path(folder) if folder is not None else study_path("data")
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.csv"
+    table.to_csv(path, index=False, float_format=f"%.{decimals}f", lineterminator="\n")
+    return path
 
 
 def _round_floats(obj, digits: int):

@@ -12,6 +12,7 @@ Methods are fitted by name with :func:`fit_method`:
 =============  ================================================================
 ``linear``     DLT on all calibration points (eq. 5), no correction
 ``paper``      the paper's polynomial correction (Section 4), see :mod:`.correction`
+``improved``   the same, with central points and orders (up to 6) chosen by cross-validation
 ``tsai``       Tsai's two-step calibration with kappa1, see :mod:`.baselines`
 ``tsai_full``  the same followed by a full refinement of all parameters
 ``opencv``     ``cv2.calibrateCamera``, full Brown-Conrady model
@@ -96,12 +97,26 @@ def per_camera_method(fit_camera: Callable) -> Callable:
     return fit
 
 
+#: The improved variant of notebook 07: the paper's method with the number of
+#: central points and the orders (up to 6) both chosen by cross-validation.
+IMPROVED_DEFAULTS = {"orders": "cv", "n_central": "cv", "candidate_orders": (4, 5, 6),
+                     "candidate_n_central": (21, 50, 100, 200)}
+
+
+def _improved(fit_paper_stereo: Callable) -> Callable:
+    def fit(calibration, *, image_size, **options):
+        return fit_paper_stereo(calibration, image_size=image_size, **{**IMPROVED_DEFAULTS, **options})
+
+    return fit
+
+
 def _registry() -> dict[str, Callable]:
     from . import baselines, correction  # imported lazily: they import this module
 
     return {
         "linear": per_camera_method(fit_linear_camera),
         "paper": correction.fit_paper_stereo,
+        "improved": _improved(correction.fit_paper_stereo),
         "tsai": per_camera_method(baselines.fit_tsai_camera),
         "tsai_full": per_camera_method(lambda w, i, **kw: baselines.fit_tsai_camera(w, i, refine="full", **kw)),
         "opencv": per_camera_method(baselines.fit_opencv_camera),
@@ -109,7 +124,7 @@ def _registry() -> dict[str, Callable]:
     }
 
 
-METHOD_NAMES = ("linear", "paper", "tsai", "tsai_full", "opencv", "opencv_k1", "oracle")
+METHOD_NAMES = ("linear", "paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "oracle")
 
 
 def fit_method(name: str, calibration: StereoPoints, *, image_size, truth=None, **options) -> StereoModel:

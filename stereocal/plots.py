@@ -208,19 +208,25 @@ def plot_image_points(data, *, title=None):
 
 def plot_scan(summary, *, xlabel, title, ylabel="mean 3-D error (mm)", logy=False, ax=None,
               band: bool = True):
-    """Mean over seeds of a statistic against a parameter, per method, with a spread band.
+    """Mean over seeds of a statistic against a parameter, per method, with a band of
+    plus or minus one standard deviation over seeds (the spread of single runs).
 
     ``summary`` is :func:`stereocal.experiments.summarise_scan` output (``value``,
-    ``method``, ``mean``, ``std``, ``q25``, ``q75``).
+    ``method``, ``mean``, ``std``, ...).
     """
     ax = ax or plt.subplots(figsize=(7.5, 4.5))[1]
     for method, g in summary.groupby("method", sort=False):
         color = METHOD_COLORS.get(method)
         ax.plot(g["value"], g["mean"], marker="o", ms=4, color=color, label=METHOD_LABELS.get(method, method))
-        if band and "q25" in g:
-            ax.fill_between(g["value"], g["q25"], g["q75"], color=color, alpha=0.15, lw=0)
+        if band and "std" in g and g["std"].notna().any():
+            lo = np.maximum(g["mean"] - g["std"].fillna(0), g["mean"] * 1e-3)
+            ax.fill_between(g["value"], lo, g["mean"] + g["std"].fillna(0), color=color, alpha=0.15, lw=0)
     if logy:
         ax.set_yscale("log")
+        fmt = mpl.ticker.FuncFormatter(lambda y, _: f"{y:g}")
+        ax.yaxis.set_major_formatter(fmt)
+        ax.yaxis.set_minor_locator(mpl.ticker.LogLocator(subs=(2, 3, 5)))
+        ax.yaxis.set_minor_formatter(fmt)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)

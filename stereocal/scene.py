@@ -33,7 +33,7 @@ from .points import StereoPoints
 __all__ = [
     "PAPER_M_LEFT", "PAPER_M_RIGHT", "PAPER_INTRINSICS_LEFT", "PAPER_INTRINSICS_RIGHT",
     "PAPER_IMAGE_SIZE", "paper_rig", "cube_points", "visible_mask", "Scenario",
-    "SyntheticStereo", "generate", "write_scenario", "describe_rig",
+    "SyntheticStereo", "generate", "write_scenario", "describe_rig", "observe_points",
 ]
 
 # Section 4, step 3, as extracted (m13 of M_l is doubtful: it repeats m23).
@@ -210,6 +210,19 @@ def generate(scenario: Scenario = Scenario()) -> SyntheticStereo:
     calibration = StereoPoints(calib_w, noisy(calib_l), noisy(calib_r))
     test = StereoPoints(test_w, noisy(test_l), noisy(test_r))
     return SyntheticStereo(scenario, left, right, calibration, test, calibration_true, test_true)
+
+
+def observe_points(left: Camera, right: Camera, world, noise_sigma: float,
+                   rng: np.random.Generator) -> tuple[StereoPoints, StereoPoints]:
+    """Project world points with both cameras; return (noisy, noise-free) point sets.
+
+    Visibility is not checked: the caller chooses points both cameras see.
+    """
+    world = np.asarray(world, dtype=float)
+    true = StereoPoints(world, left.project(world), right.project(world))
+    noisy = StereoPoints(world, true.left + rng.normal(0.0, noise_sigma, true.left.shape),
+                         true.right + rng.normal(0.0, noise_sigma, true.right.shape))
+    return noisy, true
 
 
 def write_scenario(data: SyntheticStereo, folder, *, stem: str = "scenario") -> list:

@@ -38,7 +38,7 @@ from .points import StereoPoints
 from .triangulation import triangulate
 
 __all__ = ["error_statistics", "sweep_orders", "cross_validate_orders", "select_orders",
-           "choose_orders", "kfold_indices", "ORDER_COLUMNS"]
+           "choose_orders", "choose_orders_and_central", "kfold_indices", "ORDER_COLUMNS"]
 
 ORDER_COLUMNS = ["P_L", "Q_L", "P_R", "Q_R"]
 AXES = "XYZ"
@@ -218,3 +218,25 @@ def choose_orders(calibration: StereoPoints, *, rule: str = "cv", folds: int = 5
     if rule == "cv":
         how.update(folds=folds, seed=seed)
     return chosen, how
+
+
+def choose_orders_and_central(calibration: StereoPoints, *, candidate_n_central=(21, 50, 100, 200),
+                              folds: int = 5, seed: int = 0, **opts):
+    """Choose the number of central points of step 1 *and* the orders, by cross-validation.
+
+    For each candidate ``n_central`` the 81 (or more) order combinations are
+    cross-validated with the same folds; the pair with the smallest held-out
+    RMS 3-D error wins. Returns ``(n_central, orders, summary)``.
+    """
+    best = None
+    tried = {}
+    for n_central in candidate_n_central:
+        table = cross_validate_orders(calibration, folds=folds, seed=seed, n_central=n_central, **opts)
+        orders = select_orders(table)
+        value = float(table.set_index(ORDER_COLUMNS).loc[orders, "rms_dist"])
+        tried[str(n_central)] = {"orders": list(orders), "criterion_value": value}
+        if best is None or value < best[0]:
+            best = (value, n_central, orders)
+    value, n_central, orders = best
+    return n_central, orders, {"rule": "cv", "criterion": "rms_dist", "criterion_value": value,
+                               "folds": folds, "seed": seed, "n_central": n_central, "tried": tried}

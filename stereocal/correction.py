@@ -112,9 +112,11 @@ def design_matrix(uv: np.ndarray, order: int, basis: str, scaling: Scaling) -> n
     """
     st = scaling.apply(uv)
     exps = monomial_exponents(order, basis)
-    powers_u = st[:, :1] ** np.arange(order + 1)
-    powers_v = st[:, 1:] ** np.arange(order + 1)
-    return powers_u[:, exps[:, 0]] * powers_v[:, exps[:, 1]]
+    powers = np.empty((2, len(st), order + 1))  # by repeated products: cheaper than ** per power
+    powers[:, :, 0] = 1.0
+    for p in range(1, order + 1):
+        powers[:, :, p] = powers[:, :, p - 1] * st.T
+    return powers[0][:, exps[:, 0]] * powers[1][:, exps[:, 1]]
 
 
 def design_condition(uv, order: int, basis: str = "tensor", scaling: Scaling = Scaling()) -> float:
@@ -163,14 +165,15 @@ def fit_axis_polynomial(uv: np.ndarray, target: np.ndarray, order: int, *, basis
         raise IllConditionedError(
             f"{name}: order {order} ({basis} basis) has {A.shape[1]} coefficients but only "
             f"{A.shape[0]} points to fit them; lower the order or add points")
-    s = np.linalg.svd(A, compute_uv=False)
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
     if not cond <= max_condition:
         raise IllConditionedError(
             f"{name}: the order-{order} design matrix has condition number {cond:.2e} > "
             f"{max_condition:.0e}; the coefficients cannot be trusted (scale the coordinates or "
             "lower the order)")
-    coef, *_ = np.linalg.lstsq(A, target, rcond=None)
+    keep = s > s[0] * max(A.shape) * np.finfo(float).eps  # lstsq's default cut-off
+    coef = Vt[keep].T @ ((U[:, keep].T @ target) / s[keep])
     return AxisPolynomial(int(order), basis, coef, scaling, cond)
 
 

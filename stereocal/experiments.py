@@ -21,7 +21,7 @@ from .sweep import error_statistics
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "PAPER_FIG4", "fig4_summary",
            "fig4_verdict", "scan_options", "extrapolation_split", "off_surface_split", "scan_transform",
-           "monte_carlo_seeds"]
+           "monte_carlo_seeds", "selection_bias", "summarise_selection_bias"]
 
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
@@ -270,3 +270,55 @@ def monte_carlo_seeds(default: int = 8, full: int = 50, env: str = "STEREOCAL_FU
     import os
 
     return range(full if os.environ.get(env) == "1" else default)
+
+
+def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
+                   candidate_orders=(2, 3, 4), folds: int = 5, fresh_seed_offset: int = 100_000,
+                   **fit_opts) -> pd.DataFrame:
+    """How optimistic is the error of the points the orders were chosen on?
+
+    For each seed and each rule (``"paper"``: the paper's rule, on the
+    calibration points; ``"cv"``: 5-fold cross-validation), the orders are
+    chosen and the rule's own estimate of their RMS 3-D error (mm) is recorded.
+    The same orders are then judged on fresh points: ``fresh`` is the same
+    world points observed again with new noise (the seed plus
+    ``fresh_seed_offset``), so ``gap = fresh - estimate`` is the optimism of
+    the estimate; ``test`` is the interleaved test points; ``best fresh`` is the
+    best any combination does on the fresh points (what a perfect rule would
+    pick).
+    """
+    from .sweep import ORDER_COLUMNS, cross_validate_orders, select_orders, sweep_orders
+
+    rows = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for seed in seeds:
+            data = generate(replace(base, seed=int(seed)))
+            again = generate(replace(base, seed=int(seed) + fresh_seed_offset)).calibration
+            size = data.scenario.image_size
+            opts = dict(candidate_orders=candidate_orders, image_size=size, **fit_opts)
+            fresh = sweep_orders(data.calibration, again, **opts).set_index(ORDER_COLUMNS)["rms_dist"]
+            test = sweep_orders(data.calibration, data.test, **opts).set_index(ORDER_COLUMNS)["rms_dist"]
+            tables = {"paper": sweep_orders(data.calibration, **opts),
+                      "cv": cross_validate_orders(data.calibration, folds=folds, seed=int(seed), **opts)}
+            for rule, table in tables.items():
+                orders = select_orders(table)
+                estimate = float(table.set_index(ORDER_COLUMNS).loc[orders, "rms_dist"])
+                rows.append({"seed": int(seed), "n_points": len(data.calibration), "rule": rule,
+                             "orders": "/".join(map(str, orders)), "estimate": estimate,
+                             "fresh": float(fresh.loc[orders]), "best fresh": float(fresh.min()),
+                             "test": float(test.loc[orders])})
+    out = pd.DataFrame(rows)
+    out["gap"] = out["fresh"] - out["estimate"]
+    return out
+
+
+def summarise_selection_bias(bias: pd.DataFrame) -> pd.DataFrame:
+    """Mean estimate, fresh error and gap per calibration-set size and rule (:func:`selection_bias`)."""
+    t = bias.assign(picked_best=bias["fresh"] == bias["best fresh"])
+    out = t.groupby(["n_points", "rule"]).agg(estimate=("estimate", "mean"), fresh=("fresh", "mean"),
+                                               gap=("gap", "mean"), gap_sd=("gap", "std"),
+                                               picked_best=("picked_best", "mean")).reset_index()
+    out["optimism (%)"] = 100 * out["gap"] / out["fresh"]
+    out["optimism sd (%)"] = 100 * out["gap_sd"] / out["fresh"]
+    return out

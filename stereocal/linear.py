@@ -138,7 +138,10 @@ def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
     wn = world @ Tw[:3, :3].T + Tw[:3, 3]
     im = image @ Ti[:2, :2].T + Ti[:2, 2]
     A = dlt_design_matrix(wn, im)
-    _, s, vt = np.linalg.svd(A, full_matrices=False)
+    if method == "paper":  # only the conditioning is needed from the normalised system
+        s, vt = np.linalg.svd(A, compute_uv=False), None
+    else:
+        _, s, vt = np.linalg.svd(A, full_matrices=False)
     if s[-2] <= s[0] / MAX_DLT_CONDITION:
         raise IllConditionedError(
             "world/image: the DLT system has a null space of dimension > 1 (condition "

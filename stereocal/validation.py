@@ -71,6 +71,9 @@ def check_duplicates(points: np.ndarray, name: str, *, rel_tol: float = 1e-9) ->
     """Raise if two rows of ``points`` coincide (to ``rel_tol`` of the point spread)."""
     scale = float(np.ptp(points, axis=0).max()) or 1.0
     keys = np.round(points / (scale * rel_tol))
+    order = np.lexsort(keys.T[::-1])
+    if not (keys[order[1:]] == keys[order[:-1]]).all(axis=1).any():
+        return  # the common case, without np.unique's cost
     _, first, counts = np.unique(keys, axis=0, return_index=True, return_counts=True)
     if (counts > 1).any():
         dup = int(first[np.argmax(counts > 1)])

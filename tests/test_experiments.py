@@ -1,0 +1,92 @@
+"""The study-level loops, and the study's headline numbers on the default scenario."""
+
+import numpy as np
+import pytest
+
+from stereocal.experiments import (evaluate_methods, extrapolation_split, fig4_summary, fig4_verdict,
+                                   monte_carlo_seeds, off_surface_split, scan, scenario_with,
+                                   selection_bias, summarise_scan)
+from stereocal.scene import Scenario, generate
+
+
+@pytest.fixture(scope="module")
+def all_test_points():
+    return generate(Scenario(n_test=0))
+
+
+def test_scenario_with_scales_the_lens():
+    base = Scenario()
+    half = scenario_with(base, "lens", 0.5)
+    assert np.allclose(half.distortion_left.as_opencv(), 0.5 * base.distortion_left.as_opencv())
+    assert scenario_with(base, "noise_sigma", 1.0).noise_sigma == 1.0
+
+
+def test_scan_is_seeded_and_complete():
+    a = scan("noise_sigma", [0.0, 0.5], ["linear", "oracle"], seeds=range(2))
+    b = scan("noise_sigma", [0.0, 0.5], ["linear", "oracle"], seeds=range(2))
+    assert len(a) == 2 * 2 * 2 and a.equals(b)
+    s = summarise_scan(a)
+    assert set(s["n_seeds"]) == {2}
+    zero = s.query("value == 0.0 and method == 'oracle'")["mean"].iloc[0]
+    assert zero < 1e-9  # no noise, true cameras: exact
+
+
+def test_extrapolation_split(all_test_points):
+    d = extrapolation_split(all_test_points, 120.0)
+    assert (d.calibration.world <= 120.0 + 1e-9).all()
+    assert (d.test.world > 120.0).any(axis=1).all()
+
+
+def test_off_surface_split_moves_points_in_front_of_the_faces(all_test_points):
+    d = off_surface_split(all_test_points, 15.0)
+    on_a_face_plane = np.isclose(d.test.world, -15.0).sum(axis=1)
+    assert (on_a_face_plane == 1).all() and len(d.test) > 100
+    # pixels are the true cameras' projections plus noise of the scenario's sigma
+    resid = d.test.left - d.left.project(d.test.world)
+    assert 0.2 < resid.std() < 0.4
+
+
+def test_fig4_summary_definitions():
+    e = {"a": np.array([[1.0, -2.0, 0.5], [0.5, 0.5, 0.5]])}
+    s = fig4_summary(e).loc["a"]
+    assert np.isclose(s["signed mean"], 1.0 / 6) and np.isclose(s["share too large"], 5 / 6)
+    assert s["min"] == -2.0 and np.isclose(s["mean 3-D"], np.mean(np.linalg.norm(e["a"], axis=1)))
+
+
+def test_selection_bias_columns():
+    out = selection_bias([0], base=Scenario(n_test=0, spacing=40.0), candidate_orders=(2, 3))
+    assert set(out["rule"]) == {"paper", "cv"}
+    assert np.allclose(out["gap"], out["fresh"] - out["estimate"])
+    assert (out["fresh"] >= out["best fresh"]).all()
+
+
+def test_monte_carlo_switch(monkeypatch):
+    monkeypatch.delenv("STEREOCAL_FULL_MC", raising=False)
+    assert len(monte_carlo_seeds(default=3, full=50)) == 3
+    monkeypatch.setenv("STEREOCAL_FULL_MC", "1")
+    assert len(monte_carlo_seeds(default=3, full=50)) == 50
+
+
+def test_headline_numbers_of_the_default_scenario(all_test_points):
+    """What the study reports, as tests that fail if the method or the scenario break.
+
+    Paper's method (orders by cross-validation) clearly below the linear model;
+    improved variant within 1.15x and OpenCV within 1.05x of the noise floor;
+    the linear model near the paper's 1.87 mm (the lens is chosen for that).
+    """
+    t = evaluate_methods(all_test_points, ["linear", "paper", "improved", "opencv", "oracle"]).set_index("method")
+    err = t["mean_dist"]
+    assert 1.7 < err["linear"] < 2.05
+    assert err["paper"] < 0.5 * err["linear"]
+    assert err["improved"] < 1.15 * err["oracle"]
+    assert err["opencv"] < 1.05 * err["oracle"]
+    assert err["oracle"] <= err.min() + 1e-12
+
+
+def test_fig4_verdict_lines(default_data):
+    from stereocal.experiments import fit_methods
+
+    models = fit_methods(default_data, ["linear", "paper", "tsai"])
+    errors = {k: m.reconstruct_points(default_data.test) - default_data.test.world for k, m in models.items()}
+    lines = fig4_verdict(fig4_summary(errors))
+    assert len(lines) == 7 and all(line.startswith("[") for line in lines)

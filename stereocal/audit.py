@@ -40,6 +40,7 @@ import pandas as pd
 from .camera import Intrinsics, project
 from .correction import Scaling, monomial_exponents, n_terms
 from .errors import DataFileError, InputError
+from .io import parse_number
 from .io import study_path
 from .linear import decompose_projection
 from .validation import as_matrix
@@ -188,18 +189,9 @@ def load_paper_values(path=None) -> pd.DataFrame:
 
 
 def _parse_number(text: str, path, line: int, column: str, *, allow_empty: bool = False) -> float:
-    text = text.strip()
-    if not text:
-        if allow_empty:
-            return float("nan")
+    if not text.strip() and not allow_empty:
         raise DataFileError(f"{path}: row {line}, column {column}: empty")
-    try:
-        value = float(text)
-    except ValueError:
-        raise DataFileError(f"{path}: row {line}, column {column}: {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise DataFileError(f"{path}: row {line}, column {column}: {text!r} is not a finite number")
-    return value
+    return parse_number(text, path, line, column, allow_empty=allow_empty)
 
 
 def _row(values: pd.DataFrame, quantity: str, camera: str = "", index: str = "") -> pd.Series:

@@ -21,6 +21,8 @@ from .methods import fit_method
 __all__ = ["main"]
 
 CALIBRATE_METHODS = ("linear", "paper", "tsai", "opencv")
+#: Accepted by --methods besides the defaults (slower: see notebook 07).
+OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1")
 
 
 class _UsageError(Exception):
@@ -56,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="fixed polynomial orders for the paper's method (default: chosen by "
                           "cross-validation among 2, 3, 4)")
     cal.add_argument("--methods", default=",".join(CALIBRATE_METHODS),
-                     help=f"comma-separated methods (default: {','.join(CALIBRATE_METHODS)})")
+                     help=f"comma-separated methods (default: {','.join(CALIBRATE_METHODS)}; "
+                          f"also: {','.join(OPTIONAL_METHODS)})")
     cal.add_argument("--folds", type=_positive_int,
                      help="folds of the held-out evaluation (default: leave-one-out up to 100 "
                           "points, 10-fold beyond)")
@@ -72,10 +75,10 @@ def build_parser() -> argparse.ArgumentParser:
 def _calibrate(args) -> int:
     points = read_points_csv(args.points)
     names = [m.strip() for m in args.methods.split(",") if m.strip()]
-    unknown = [m for m in names if m not in CALIBRATE_METHODS]
+    unknown = [m for m in names if m not in CALIBRATE_METHODS + OPTIONAL_METHODS]
     if unknown or not names:
         raise StereocalError(f"--methods: unknown method(s) {', '.join(unknown) or '(none)'}; choose from "
-                             f"{', '.join(CALIBRATE_METHODS)}")
+                             f"{', '.join(CALIBRATE_METHODS + OPTIONAL_METHODS)}")
     image_size = tuple(args.image_size)
     for side, uv in (("left", points.left), ("right", points.right)):
         outside = ((uv < 0) | (uv > np.array(image_size) - 1 + 0.5)).any(axis=1)
@@ -102,9 +105,9 @@ def _calibrate(args) -> int:
             result["methods"][name] = entry
             rows.append((name, stats, _orders_text(model)))
     print(f"{len(points)} points from {args.points}; held-out 3-D error ({scheme}), world units")
-    print(f"{'method':<8} {'mean':>10} {'median':>10} {'rms':>10} {'max':>10}  orders")
+    print(f"{'method':<9} {'mean':>10} {'median':>10} {'rms':>10} {'max':>10}  orders")
     for name, s, orders in rows:
-        print(f"{name:<8} {s['mean']:>10.4f} {s['median']:>10.4f} {s['rms']:>10.4f} {s['max']:>10.4f}  {orders}")
+        print(f"{name:<9} {s['mean']:>10.4f} {s['median']:>10.4f} {s['rms']:>10.4f} {s['max']:>10.4f}  {orders}")
     if args.json:
         write_json(args.json, result)
     return 0

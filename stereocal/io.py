@@ -17,7 +17,7 @@ from .camera import Camera
 from .errors import DataFileError
 from .points import StereoPoints
 
-__all__ = ["POINT_COLUMNS", "read_points_csv", "write_points_csv", "read_table_csv",
+__all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
@@ -60,15 +60,25 @@ def read_table_csv(path, required: tuple[str, ...]) -> dict[str, np.ndarray]:
         if len(row) != len(header):
             raise DataFileError(f"{path}: row {i} has {len(row)} fields, the header has {len(header)}")
         for j, c in enumerate(required):
-            cell = row[index[c]].strip()
-            try:
-                value = float(cell)
-            except ValueError:
-                raise DataFileError(f"{path}: row {i}, column {c}: {cell!r} is not a number") from None
-            if not math.isfinite(value):
-                raise DataFileError(f"{path}: row {i}, column {c}: {cell!r} is not a finite number")
-            data[i - 2, j] = value
+            data[i - 2, j] = parse_number(row[index[c]], path, i, c)
     return {c: data[:, j] for j, c in enumerate(required)}
+
+
+def parse_number(text: str, path, row: int, column: str, *, allow_empty: bool = False) -> float:
+    """One CSV field as a finite float, or a :class:`DataFileError` naming file, row and column.
+
+    An empty field gives NaN if ``allow_empty``.
+    """
+    text = text.strip()
+    if not text and allow_empty:
+        return float("nan")
+    try:
+        value = float(text)
+    except ValueError:
+        raise DataFileError(f"{path}: row {row}, column {column}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise DataFileError(f"{path}: row {row}, column {column}: {text!r} is not a finite number")
+    return value
 
 
 def _is_number(text: str) -> bool:

@@ -202,39 +202,78 @@ def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int
     return tuple(int(best[c]) for c in ORDER_COLUMNS)
 
 
+def _lowered(candidate_orders) -> list[int] | None:
+    """The candidate orders shifted down by one, or None below order 1."""
+    orders = _check_orders(candidate_orders)
+    return None if orders[0] <= 1 else [o - 1 for o in orders]
+
+
+def _with_lowering(select, candidate_orders):
+    """Run ``select(orders)``; if no combination can be fitted, lower the orders with a warning."""
+    orders = _check_orders(candidate_orders)
+    while True:
+        try:
+            return select(orders), orders
+        except IllConditionedError:
+            lower = _lowered(orders)
+            if lower is None:
+                raise
+            warnings.warn(f"candidate_orders: no combination of orders {orders} can be fitted to these "
+                          f"points; trying {lower}", stacklevel=3)
+            orders = lower
+
+
 def choose_orders(calibration: StereoPoints, *, rule: str = "cv", folds: int = 5, seed: int = 0,
-                  **opts) -> tuple[tuple[int, int, int, int], dict]:
-    """Choose (P_L, Q_L, P_R, Q_R) by ``rule`` ("cv" or "paper"); returns the orders and a summary."""
+                  candidate_orders=(2, 3, 4), **opts) -> tuple[tuple[int, int, int, int], dict]:
+    """Choose (P_L, Q_L, P_R, Q_R) by ``rule`` ("cv" or "paper"); returns the orders and a summary.
+
+    Automatic choice: if no combination of the candidate orders can be fitted
+    (more coefficients than points), the candidates are lowered by one, with a
+    warning, until some can.
+    """
     if rule == "cv":
-        table = cross_validate_orders(calibration, folds=folds, seed=seed, **opts)
+        def select(orders):
+            return cross_validate_orders(calibration, folds=folds, seed=seed, candidate_orders=orders, **opts)
     elif rule == "paper":
-        table = sweep_orders(calibration, strict=False, **opts)
+        def select(orders):
+            return sweep_orders(calibration, strict=False, candidate_orders=orders, **opts)
     else:
         raise InputError(f"orders: the selection rule must be 'cv' or 'paper', got {rule!r}")
+    table, used = _with_lowering(select, candidate_orders)
     chosen = select_orders(table)
     best = table.set_index(ORDER_COLUMNS).loc[chosen]
     how = {"rule": rule, "criterion": "rms_dist", "criterion_value": float(best["rms_dist"]),
-           "n_combinations": int(len(table))}
+           "n_combinations": int(len(table)), "candidate_orders": used}
     if rule == "cv":
         how.update(folds=folds, seed=seed)
     return chosen, how
 
 
 def choose_orders_and_central(calibration: StereoPoints, *, candidate_n_central=(21, 50, 100, 200),
-                              folds: int = 5, seed: int = 0, **opts):
+                              candidate_orders=(2, 3, 4), folds: int = 5, seed: int = 0, **opts):
     """Choose the number of central points of step 1 *and* the orders, by cross-validation.
 
-    For each candidate ``n_central`` the 81 (or more) order combinations are
-    cross-validated with the same folds; the pair with the smallest held-out
-    RMS 3-D error wins. Returns ``(n_central, orders, summary)``.
+    For each candidate ``n_central`` the order combinations are cross-validated
+    with the same folds; the pair with the smallest held-out RMS 3-D error wins.
+    Candidates that a small point set reduces to the same effective number are
+    tried once; orders are lowered as in :func:`choose_orders` when none fits.
+    Returns ``(n_central, orders, summary)``.
     """
+    from .correction import effective_n_central
+
+    n_train = len(calibration) - len(calibration) // folds
+    distinct = {}
+    for n_central in candidate_n_central:
+        distinct.setdefault(effective_n_central(n_train, n_central), n_central)
     best = None
     tried = {}
-    for n_central in candidate_n_central:
-        table = cross_validate_orders(calibration, folds=folds, seed=seed, n_central=n_central, **opts)
+    for n_central in distinct.values():
+        table, used = _with_lowering(
+            lambda orders: cross_validate_orders(calibration, folds=folds, seed=seed, n_central=n_central,
+                                                 candidate_orders=orders, **opts), candidate_orders)
         orders = select_orders(table)
         value = float(table.set_index(ORDER_COLUMNS).loc[orders, "rms_dist"])
-        tried[str(n_central)] = {"orders": list(orders), "criterion_value": value}
+        tried[str(n_central)] = {"orders": list(orders), "criterion_value": value, "candidate_orders": used}
         if best is None or value < best[0]:
             best = (value, n_central, orders)
     value, n_central, orders = best

@@ -69,3 +69,13 @@ def test_kfold_indices_partition():
     assert sorted(np.concatenate(folds).tolist()) == list(range(23))
     with pytest.raises(InputError, match="folds"):
         kfold_indices(5, 6, seed=0)
+
+
+def test_automatic_orders_are_lowered_with_a_warning(default_data):
+    from stereocal.sweep import choose_orders
+
+    d = default_data
+    small = d.calibration.subset(np.random.default_rng(0).choice(len(d.calibration), 26, replace=False))
+    with pytest.warns(UserWarning, match="trying"):
+        orders, how = choose_orders(small, rule="cv", candidate_orders=(5, 6), image_size=d.scenario.image_size)
+    assert max(orders) <= 3 and max(how["candidate_orders"]) <= 4

@@ -15,7 +15,7 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
-.PHONY: reproduce test env bench lab clean
+.PHONY: reproduce test env bench lab full-mc clean
 
 $(STAMP): environment.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,12 @@ reproduce: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest tests notebooks --nbval -p no:cacheprovider
+
+# The Monte Carlo notebooks with 50 seeds per setting (several minutes). Tables
+# and figures get a _full suffix; the executed notebooks go to build/full_mc/.
+full-mc: $(STAMP)
+	STEREOCAL_FULL_MC=1 $(BIN)/python tools/run_notebooks.py --output-dir build/full_mc \
+		notebooks/06_where_it_works.ipynb notebooks/07_selection_and_variant.ipynb
 
 bench: $(STAMP)
 	$(BIN)/python -m stereocal bench

@@ -1112,8 +1112,9 @@ def findings(values: pd.DataFrame, scenario=None) -> pd.DataFrame:
     ax, ay = pick(intr, camera="right", parameter="alpha_x"), pick(intr, camera="right", parameter="alpha_y")
     rows.append(("intrinsics", "M_r: printed focal lengths = closed form of ref. [9]",
                  f"closed form {ax['closed_form']:.1f}, {ay['closed_form']:.1f} vs printed {ax['printed']:.1f}, "
-                 f"{ay['printed']:.1f} px ({ax['rel_diff']:+.2%}, {ay['rel_diff']:+.2%}; rounding +-"
-                 f"{max(ax['rounding_px'], ay['rounding_px']):.1f} px)",
+                 f"{ay['printed']:.1f} px: closed form {ax['rel_diff']:+.2%}, {ay['rel_diff']:+.2%} of the "
+                 f"printed, printed {-ax['diff_px'] / ax['closed_form']:+.2%}, {-ay['diff_px'] / ay['closed_form']:+.2%}"
+                 f" of the closed form (rounding +-{max(ax['rounding_px'], ay['rounding_px']):.1f} px)",
                  verdict(ax["closed_form_consistent"] and ay["closed_form_consistent"])))
     lx, lu = pick(intr, camera="left", parameter="alpha_x"), pick(intr, camera="left", parameter="u0")
     ly, lv = pick(intr, camera="left", parameter="alpha_y"), pick(intr, camera="left", parameter="v0")
@@ -1122,19 +1123,46 @@ def findings(values: pd.DataFrame, scenario=None) -> pd.DataFrame:
                  f"{lu['printed']:.1f}, alpha_y {ly['closed_form']:.1f} vs {ly['printed']:.1f}, "
                  f"v0 {lv['diff_px']:+.2f} px",
                  verdict(intr[intr["camera"] == "left"]["closed_form_consistent"].all())))
+    # The row-norm hypothesis (printed alpha = |m1|, |m2|), judged by the rounding rule like
+    # every other finding: one row per testable value. alpha_x of M_l is no test: its m13 is
+    # solved from the printed u0 (plausible_m13), which all but fixes |m1|.
     m13 = plausible_m13(values)
     fixed = intrinsics_comparison(values, replace={"left": {"m13": m13}})
-    alphas = fixed[fixed["parameter"].isin(["alpha_x", "alpha_y"])]
-    rows.append(("intrinsics", "printed alpha are the row norms |m1|, |m2| (M_l with m13 = "
-                 f"{m13:.1f}, so its alpha_x is no test): the decomposition forgot the u0^2, v0^2 terms",
-                 ", ".join(f"{c} {p}: {d:+.4f} px" for c, p, d in
-                           zip(alphas["camera"], alphas["parameter"], alphas["row_norm_diff_px"])),
-                 verdict((alphas["row_norm_diff_px"].abs()[~((alphas["camera"] == "left")
-                                                             & (alphas["parameter"] == "alpha_x"))] < 0.5).all())))
+
+    def row_norm_numbers(r, norm):
+        d, tol = r["row_norm_diff_px"], r["row_norm_rounding_px"]
+        times = abs(d) / tol
+        return (f"{norm} - printed = {d:+.4f} px (rounding +-{tol:.4f} px, "
+                f"{times:.{1 if times < 10 else 0}f} times it; "
+                f"relative {d / r['printed']:+.0e}; closed form {r['diff_px']:+.1f} px)")
+
+    rn_ly = pick(fixed, camera="left", parameter="alpha_y")
+    rows.append(("intrinsics", "M_l: printed alpha_y is the row norm |m2| (the decomposition forgot v0^2; "
+                 "alpha_x is no test, m13 being solved from u0)",
+                 row_norm_numbers(rn_ly, "|m2|"), verdict(rn_ly["row_norm_consistent"])))
+    rn_rx = pick(fixed, camera="right", parameter="alpha_x")
+    gap = abs(rn_rx["row_norm_diff_px"]) / rn_rx["row_norm_rounding_px"]
+    rows.append(("intrinsics", "M_r: printed alpha_x is the row norm |m1|"
+                 + (" (marginal: just outside the rounding)" if 1 < gap < 1.5 else ""),
+                 row_norm_numbers(rn_rx, "|m1|"), verdict(rn_rx["row_norm_consistent"])))
+    rn_ry = pick(fixed, camera="right", parameter="alpha_y")
+    cond21 = entry_conditions(values, "right", "m21")
+    root = pick(cond21[cond21["m21"] < 0], condition="|m2| = printed alpha (row-norm hypothesis)")
+    # Could the doubtful m21 account for a gap? Only if the m21 that gives |m2| = printed
+    # alpha_y keeps the closed-form v0 within rounding of the printed v0 (then: undetermined).
+    m21_explains = bool(abs(root["v0"] - w["printed"]) <= w["rounding_px"])
+    rows.append(("intrinsics", "M_r: printed alpha_y is the row norm |m2|"
+                 + ("" if rn_ry["row_norm_consistent"] else
+                    "; the doubtful m21 " + ("could" if m21_explains else "does not") + " account for the gap"),
+                 row_norm_numbers(rn_ry, "|m2|") + f"; |m2| = printed needs m21 = {root['m21']:.2f}, which "
+                 f"moves v0 to {root['v0']:.2f} (printed {w['printed']:.2f} +-{w['rounding_px']:.1f})",
+                 "consistent" if rn_ry["row_norm_consistent"] else
+                 ("undetermined" if m21_explains else "inconsistent")))
     fl = focal_length_hypothesis(values)
     rows.append(("intrinsics", "real focal lengths if printed alpha = sqrt(alpha^2 + c^2)",
                  "; ".join(f"{c} {a}: {x:.1f} (closed form {y:.1f}) px" for c, a, x, y in
-                           zip(fl["camera"], fl["axis"], fl["sqrt(alpha^2 - c^2)"], fl["closed_form_alpha"])),
+                           zip(fl["camera"], fl["axis"], fl["sqrt(alpha^2 - c^2)"], fl["closed_form_alpha"]))
+                 + f"; they differ by {fl['rel_diff'].abs().min():.3%} to {fl['rel_diff'].abs().max():.3%}",
                  verdict((fl["rel_diff"].abs() < 2e-3).all())))
     rot = rotation_table(values)
     ref = dlt_skew_reference(scenario)

@@ -37,7 +37,7 @@ from .camera import Camera, Distortion, Intrinsics, projection_matrix
 from .errors import (ConvergenceError, DegenerateConfigurationError, IllConditionedError,
                      InputError)
 from .linear import decompose_projection, fit_dlt
-from .validation import (as_matrix, as_points, check_duplicates, check_not_coplanar,
+from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_not_coplanar,
                          check_same_length)
 
 __all__ = ["TsaiCamera", "fit_tsai_camera", "OpenCVCamera", "fit_opencv_camera",
@@ -59,14 +59,7 @@ _CV_CRITERIA_UNDISTORT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 
 # --------------------------------------------------------------------------------------
 
 def _check_image_size(image_size) -> tuple[int, int]:
-    try:
-        w, h = (int(x) for x in image_size)
-        ok = all(float(x) == int(x) for x in image_size)
-    except (TypeError, ValueError):
-        raise InputError(f"image_size: expected (width, height) in pixels, got {image_size!r}") from None
-    if not ok or w <= 0 or h <= 0:
-        raise InputError(f"image_size: expected two positive integers (width, height), got {image_size!r}")
-    return w, h
+    return as_image_size(image_size)
 
 
 def _calibration_points(world, image, *, min_count: int, who: str) -> tuple[np.ndarray, np.ndarray]:

@@ -62,7 +62,7 @@ from .points import StereoPoints
 
 __all__ = ["METHODS", "METHOD_DESCRIPTIONS", "BENCH_SPACING", "MIN_POINTS", "DEFAULT_SIZES", "TARGETS",
            "PointSet", "parse_sizes", "benchmark_scenario", "available_points", "make_point_sets",
-           "method_calls", "time_call", "time_methods", "add_ratios", "check_targets", "machine_info",
+           "method_calls", "time_call", "time_methods", "add_ratios", "check_targets", "summary", "machine_info",
            "format_table", "results_frame", "plot_cost", "blas_threads", "run_benchmark"]
 
 METHODS = ("linear", "paper", "sweep81", "tsai", "opencv")
@@ -384,6 +384,59 @@ def check_targets(rows: list[dict]) -> list[dict]:
                     "ratio_to_opencv": ratio, "min_ratio_to_opencv": row.get("min_ratio_to_opencv"),
                     "met": bool(ratio <= limit)})
     return out
+
+
+def _times_faster(ratio: float) -> str:
+    """``0.063`` -> ``"16 times faster than"``; ``2.5`` -> ``"2.5 times as long as"``."""
+    if ratio < 1:
+        x = 1 / ratio
+        return f"{x:.{1 if x < 10 else 0}f} times faster than"
+    return f"{ratio:.{1 if ratio < 10 else 0}f} times as long as"
+
+
+def summary(rows: list[dict]) -> list[str]:
+    """This run's headline numbers as sentences (for notebook 08): computed from ``rows``
+    (with ratios, :func:`add_ratios`), never asserted. The sizes quoted are the target's
+    (300 points, else the middle size) and the largest; methods or sizes that were not timed
+    are left out. The targets themselves are :func:`check_targets`."""
+    by = {(r["method"], r["n_points"]): r for r in rows if "ratio_to_opencv" in r}
+    sizes = sorted({n for _, n in by})
+    if not sizes:
+        return []
+    target_n = TARGETS[0][1]
+    mid = target_n if target_n in sizes else sizes[len(sizes) // 2]
+    big = sizes[-1]
+    lines = []
+    if ("paper", mid) in by:
+        r = by[("paper", mid)]
+        line = (f"paper's method, fixed orders, {mid} points: {1e3 * r['median_s']:.2f} ms, "
+                f"{r['ratio_to_opencv']:.3f} of one cv2.calibrateCamera call ({_times_faster(r['ratio_to_opencv'])} "
+                f"OpenCV)")
+        if big != mid and ("paper", big) in by:
+            b = by[("paper", big)]
+            line += f"; at {big} points {b['ratio_to_opencv']:.3f} ({_times_faster(b['ratio_to_opencv'])} OpenCV)"
+        lines.append(line)
+    if ("sweep81", mid) in by:
+        r = by[("sweep81", mid)]
+        line = f"81-combination sweep, {mid} points: {r['ratio_to_opencv']:.1f} OpenCV calls ({r['median_s']:.3f} s)"
+        if big != mid and ("sweep81", big) in by:
+            b = by[("sweep81", big)]
+            line += f"; at {big} points {b['ratio_to_opencv']:.0f} OpenCV calls ({b['median_s']:.2f} s)"
+        lines.append(line)
+    tsai = [(n, by[("tsai", n)]["ratio_to_opencv"]) for n in (mid, big) if ("tsai", n) in by]
+    if tsai:
+        line = "Tsai two-step: " + ", ".join(f"{x:.3f} of OpenCV at {n} points" for n, x in dict(tsai).items())
+        if ("paper", big) in by and ("tsai", big) in by:
+            faster = by[("tsai", big)]["median_s"] < by[("paper", big)]["median_s"]
+            line += f" ({'faster' if faster else 'slower'} than the paper's method at {big} points)"
+        lines.append(line)
+    lin = [by[("linear", n)]["ratio_to_opencv"] for n in sizes if ("linear", n) in by]
+    if lin:
+        lines.append(f"DLT alone: {1 / max(lin):.0f} to {1 / min(lin):.0f} times faster than OpenCV "
+                     f"({sizes[0]} to {big} points)")
+    slowest = max((r for r in rows if r["n_points"] == big), key=lambda r: r["median_s"])
+    lines.append(f"slowest at {big} points: {slowest['method']}, {slowest['median_s']:.2f} s per run")
+    return lines
 
 
 def machine_info() -> dict:

@@ -11,6 +11,7 @@ import json
 import sys
 import warnings
 
+import cv2
 import numpy as np
 
 from .errors import StereocalError
@@ -135,5 +136,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except (StereocalError, OSError) as exc:
         print(f"stereocal: error: {exc}", file=sys.stderr)
+        return 2
+    except (np.linalg.LinAlgError, cv2.error) as exc:  # a numerical failure on degenerate data
+        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else exc.__class__.__name__
+        print(f"stereocal: error: the points are numerically degenerate ({first})", file=sys.stderr)
         return 2
     return 2

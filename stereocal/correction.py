@@ -40,7 +40,7 @@ import numpy as np
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
 from .linear import MIN_DLT_POINTS, dlt_conditioning, fit_dlt
-from .validation import as_points, check_same_length
+from .validation import as_image_size, as_points, check_same_length
 
 __all__ = [
     "BASES", "Scaling", "monomial_exponents", "n_terms", "design_matrix", "design_condition",
@@ -321,6 +321,8 @@ def _fit_family(world: np.ndarray, image: np.ndarray, orders_u, orders_v, *, pai
     once per order; M is refitted once per ``(P, Q)`` pair.  With ``strict=False``
     an order that cannot be fitted is recorded in ``failures`` instead of raising.
     """
+    if image_size is not None:
+        image_size = as_image_size(image_size)
     if M_initial is None:
         n = effective_n_central(len(world), n_central)
         central = central_points(image, n, _center_of(image_size, image), world)

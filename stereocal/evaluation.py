@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 
+from .errors import StereocalError
 from .methods import fit_method
 from .points import StereoPoints
 from .sweep import error_statistics, kfold_indices
@@ -36,7 +37,11 @@ def held_out_errors(name: str, points: StereoPoints, *, image_size, folds: int |
             warnings.simplefilter("ignore")
         for held in kfold_indices(n, folds, seed):
             train = np.setdiff1d(np.arange(n), held)
-            model = fit_method(name, points.subset(train), image_size=image_size, truth=truth, **options)
+            try:
+                model = fit_method(name, points.subset(train), image_size=image_size, truth=truth, **options)
+            except StereocalError as exc:
+                raise type(exc)(f"{name}: the held-out evaluation ({folds} folds) calibrates on "
+                                f"{len(train)} of the {n} points, and that fails: {exc}") from None
             test = points.subset(held)
             errors[held] = model.reconstruct_points(test) - test.world
     return errors

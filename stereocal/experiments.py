@@ -21,7 +21,7 @@ from .sweep import error_statistics
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "PAPER_FIG4", "fig4_summary",
            "fig4_verdict", "scan_options", "extrapolation_split", "off_surface_split", "scan_transform",
-           "monte_carlo_seeds", "selection_bias", "summarise_selection_bias"]
+           "monte_carlo_seeds", "monte_carlo_tag", "selection_bias", "summarise_selection_bias"]
 
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
@@ -264,6 +264,14 @@ def scan_transform(name: str, values: Sequence, transform, methods=DEFAULT_METHO
     return out[["param", "value", "seed"] + [c for c in out.columns if c not in ("param", "value", "seed")]]
 
 
+def monte_carlo_tag(env: str = "STEREOCAL_FULL_MC") -> str:
+    """Suffix for the tables and figures of a full Monte Carlo run (``"_full"``), else ``""``,
+    so that a full run never overwrites the default run's tracked files."""
+    import os
+
+    return "_full" if os.environ.get(env) == "1" else ""
+
+
 def monte_carlo_seeds(default: int = 8, full: int = 50, env: str = "STEREOCAL_FULL_MC") -> range:
     """Seeds of a Monte Carlo run: ``default`` of them, or ``full`` if the environment
     variable ``env`` is set to 1 (the documented switch for the full run)."""
@@ -283,9 +291,8 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
     The same orders are then judged on fresh points: ``fresh`` is the same
     world points observed again with new noise (the seed plus
     ``fresh_seed_offset``), so ``gap = fresh - estimate`` is the optimism of
-    the estimate; ``test`` is the interleaved test points; ``best fresh`` is the
-    best any combination does on the fresh points (what a perfect rule would
-    pick).
+    the estimate; ``best fresh`` is the best any combination does on the fresh
+    points (what a perfect rule would pick).
     """
     from .sweep import ORDER_COLUMNS, cross_validate_orders, select_orders, sweep_orders
 
@@ -298,7 +305,6 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
             size = data.scenario.image_size
             opts = dict(candidate_orders=candidate_orders, image_size=size, **fit_opts)
             fresh = sweep_orders(data.calibration, again, **opts).set_index(ORDER_COLUMNS)["rms_dist"]
-            test = sweep_orders(data.calibration, data.test, **opts).set_index(ORDER_COLUMNS)["rms_dist"]
             tables = {"paper": sweep_orders(data.calibration, **opts),
                       "cv": cross_validate_orders(data.calibration, folds=folds, seed=int(seed), **opts)}
             for rule, table in tables.items():
@@ -306,8 +312,7 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
                 estimate = float(table.set_index(ORDER_COLUMNS).loc[orders, "rms_dist"])
                 rows.append({"seed": int(seed), "n_points": len(data.calibration), "rule": rule,
                              "orders": "/".join(map(str, orders)), "estimate": estimate,
-                             "fresh": float(fresh.loc[orders]), "best fresh": float(fresh.min()),
-                             "test": float(test.loc[orders])})
+                             "fresh": float(fresh.loc[orders]), "best fresh": float(fresh.min())})
     out = pd.DataFrame(rows)
     out["gap"] = out["fresh"] - out["estimate"]
     return out

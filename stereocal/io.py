@@ -123,7 +123,7 @@ def _fmt(value: float, decimals: int) -> str:
     return "0." + "0" * decimals if text.lstrip("-").strip("0.") == "" else text
 
 
-def write_table(table, name: str, *, folder=None, decimals: int = 6) -> Path:
+def write_table(table, name: str, *, folder=None, decimals: int = 5) -> Path:
     """Write a pandas table as ``data/<name>.csv`` with fixed decimals (stable bytes)."""
     folder = Path(folder) if folder is not None else study_path("data")
     folder.mkdir(parents=True, exist_ok=True)
@@ -134,7 +134,7 @@ def write_table(table, name: str, *, folder=None, decimals: int = 6) -> Path:
 
 def _round_floats(obj, digits: int):
     if isinstance(obj, float):
-        return float(f"{obj:.{digits}g}")
+        return float(f"{obj:.{digits}g}") if math.isfinite(obj) else None  # JSON has no NaN
     if isinstance(obj, dict):
         return {k: _round_floats(v, digits) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -150,7 +150,7 @@ def write_json(path, obj, *, digits: int = 12) -> None:
     """Write JSON with floats rounded to ``digits`` significant digits (stable across BLAS)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_round_floats(obj, digits), indent=2) + "\n", encoding="utf-8")
+    path.write_text(json.dumps(_round_floats(obj, digits), indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
 def read_json(path) -> dict:

@@ -23,8 +23,8 @@ import numpy as np
 import scipy.linalg
 
 from .errors import DegenerateConfigurationError, IllConditionedError
-from .validation import (as_matrix, as_points, check_duplicates, check_not_coplanar,
-                         check_same_length)
+from .validation import (as_matrix, as_points, check_duplicates, check_image_spread,
+                         check_not_coplanar, check_same_length)
 
 __all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition", "decompose_projection",
            "normalize_projection", "MIN_DLT_POINTS"]
@@ -32,6 +32,9 @@ __all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_nu
 MIN_DLT_POINTS = 6
 #: Condition number of the normalised DLT system above which the fit is refused.
 MAX_DLT_CONDITION = 1e10
+#: The paper's m34 = 1 is refused when the world origin's depth is below this
+#: fraction of the points' median depth.
+MIN_ORIGIN_DEPTH = 1e-2
 
 
 def dlt_design_matrix(world: np.ndarray, image: np.ndarray) -> np.ndarray:
@@ -131,6 +134,7 @@ def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
     check_same_length(world=world, image=image)
     check_duplicates(world, "world")
     check_not_coplanar(world, "world")
+    check_image_spread(image, "image")
 
     # Conditioning is judged on the normalised system whatever the method, so that
     # the refusal does not depend on the units of the caller's data.
@@ -138,20 +142,27 @@ def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
     wn = world @ Tw[:3, :3].T + Tw[:3, 3]
     im = image @ Ti[:2, :2].T + Ti[:2, 2]
     A = dlt_design_matrix(wn, im)
-    if method == "paper":  # only the conditioning is needed from the normalised system
-        s, vt = np.linalg.svd(A, compute_uv=False), None
-    else:
-        _, s, vt = np.linalg.svd(A, full_matrices=False)
+    _, s, vt = np.linalg.svd(A, full_matrices=False)
     if s[-2] <= s[0] / MAX_DLT_CONDITION:
         raise IllConditionedError(
             "world/image: the DLT system has a null space of dimension > 1 (condition "
             f"{s[0] / max(s[-2], 1e-300):.2e}); the points do not determine M"
         )
+    M_normalized = np.linalg.inv(Ti) @ vt[-1].reshape(3, 4) @ Tw
+    M_normalized = M_normalized / np.linalg.norm(M_normalized[2, :3])
 
     if method == "normalized":
-        M = np.linalg.inv(Ti) @ vt[-1].reshape(3, 4) @ Tw
-        M = M / np.linalg.norm(M[2, :3])
+        M = M_normalized
     elif method == "paper":
+        # Fixing m34 = 1 presumes that the world origin is well in front of (or
+        # behind) the camera: m34 is its depth. Near the camera's focal plane the
+        # constraint is ill-posed and the least squares silently fails.
+        depth = world @ M_normalized[2, :3] + M_normalized[2, 3]
+        if abs(M_normalized[2, 3]) < MIN_ORIGIN_DEPTH * np.median(np.abs(depth)):
+            raise IllConditionedError(
+                f"world: the world origin lies near the camera's focal plane (its depth "
+                f"{M_normalized[2, 3]:.3g} against a median point depth of {np.median(np.abs(depth)):.3g}); "
+                "fixing m34 = 1 (eq. 5) is ill-posed: move the world origin or use method='normalized'")
         A = dlt_design_matrix(world, image)
         K, *_ = np.linalg.lstsq(A[:, :11], -A[:, 11], rcond=None)
         M = np.append(K, 1.0).reshape(3, 4)

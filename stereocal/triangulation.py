@@ -54,7 +54,11 @@ def triangulate(M_left, M_right, uv_left, uv_right, *, method: str = "homogeneou
     A[:, 2] = uv_right[:, :1] * Mr[2] - Mr[0]
     A[:, 3] = uv_right[:, 1:] * Mr[2] - Mr[1]
     if method == "homogeneous":
-        _, _, vt = np.linalg.svd(A)
+        _, s, vt = np.linalg.svd(A)
+        if np.any(s[:, -2] < 1e-12 * s[:, 0]):
+            raise DegenerateConfigurationError(
+                "M_left/M_right: the two cameras see a point along the same ray (coincident "
+                "cameras or a point on the baseline); it cannot be triangulated")
         Xh = vt[:, -1, :]
         w = Xh[:, 3:4]
         if np.any(np.abs(w) < 1e-15 * np.abs(Xh).max(axis=1, keepdims=True)):

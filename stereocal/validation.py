@@ -6,7 +6,8 @@ import numpy as np
 
 from .errors import DegenerateConfigurationError, InputError
 
-__all__ = ["as_points", "as_matrix", "check_same_length", "check_duplicates", "check_not_coplanar"]
+__all__ = ["as_points", "as_matrix", "as_image_size", "check_same_length", "check_duplicates",
+           "check_not_coplanar", "check_image_spread"]
 
 
 def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
@@ -69,7 +70,10 @@ def check_same_length(**arrays: np.ndarray) -> int:
 
 def check_duplicates(points: np.ndarray, name: str, *, rel_tol: float = 1e-9) -> None:
     """Raise if two rows of ``points`` coincide (to ``rel_tol`` of the point spread)."""
-    scale = float(np.ptp(points, axis=0).max()) or 1.0
+    # A robust scale (median absolute deviation): one far outlier must not make
+    # every other point look like a duplicate of its neighbours.
+    scale = float(np.median(np.abs(points - np.median(points, axis=0)), axis=0).max())
+    scale = scale or float(np.ptp(points, axis=0).max()) or 1.0
     keys = np.round(points / (scale * rel_tol))
     order = np.lexsort(keys.T[::-1])
     if not (keys[order[1:]] == keys[order[:-1]]).all(axis=1).any():
@@ -100,3 +104,25 @@ def check_not_coplanar(world: np.ndarray, name: str, *, rel_tol: float = 1e-6) -
             f"sigma_min/sigma_max = {flat:.2e} < {rel_tol:g}); a projection matrix needs "
             "non-coplanar 3-D points"
         )
+
+
+def as_image_size(image_size, name: str = "image_size") -> tuple[int, int]:
+    """``(width, height)`` as two positive integers, or :class:`InputError`."""
+    try:
+        w, h = (int(x) for x in image_size)
+        ok = all(float(x) == int(x) for x in image_size)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected (width, height) in pixels, got {image_size!r}") from None
+    if not ok or w <= 0 or h <= 0:
+        raise InputError(f"{name}: expected two positive integers (width, height), got {image_size!r}")
+    return w, h
+
+
+def check_image_spread(image: np.ndarray, name: str, *, rel_tol: float = 1e-9) -> None:
+    """Raise if the pixels are all identical or collinear: they cannot determine a camera."""
+    centred = image - image.mean(axis=0)
+    s = np.linalg.svd(centred, compute_uv=False)
+    identical = s[0] <= 1e-12 * max(float(np.abs(image).max()), 1e-300) * np.sqrt(len(image))
+    if identical or s[-1] / s[0] < rel_tol:
+        what = "all identical" if identical else "collinear"
+        raise DegenerateConfigurationError(f"{name}: the pixels are {what}; the points must spread over the image")

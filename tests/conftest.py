@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import settings
 from hypothesis import strategies as st
 
 from stereocal.camera import Camera, Distortion, Intrinsics, rotation_from_axis_angle
 from stereocal.scene import Scenario, generate
+
+
+# The same examples on every run and machine: a CI failure can be replayed.
+settings.register_profile("stereocal", derandomize=True, print_blob=True)
+settings.load_profile("stereocal")
 
 
 @pytest.fixture(scope="session")

@@ -212,12 +212,66 @@ def test_printed_intrinsics_are_row_norms_not_closed_form(values):
     assert right.loc["alpha_x", "rel_diff"] == pytest.approx(-0.0947, abs=1e-3)
     assert not right.loc["alpha_x", "closed_form_consistent"]
     assert right.loc[["u0", "v0"], "closed_form_consistent"].all()
-    assert abs(right.loc["alpha_x", "row_norm_diff_px"]) < 0.01
-    assert abs(right.loc["alpha_y", "row_norm_diff_px"]) < 0.5
+    # the row norms: within rounding for alpha_y of M_l; just outside it for alpha_x of M_r;
+    # 0.39 px (hundreds of times the rounding) for alpha_y of M_r
     left = table[table["camera"] == "left"].set_index("parameter")
-    assert abs(left.loc["alpha_y", "row_norm_diff_px"]) < 0.01
+    assert left.loc["alpha_y", "row_norm_consistent"]
+    assert abs(left.loc["alpha_y", "row_norm_diff_px"]) < left.loc["alpha_y", "row_norm_rounding_px"]
+    rx, ry = right.loc["alpha_x"], right.loc["alpha_y"]
+    assert not rx["row_norm_consistent"]
+    assert 1 < abs(rx["row_norm_diff_px"]) / rx["row_norm_rounding_px"] < 1.5
+    assert not ry["row_norm_consistent"]
+    assert ry["row_norm_diff_px"] == pytest.approx(-0.394, abs=1e-3)
+    assert abs(ry["row_norm_diff_px"]) > 100 * ry["row_norm_rounding_px"]
+    # still far closer than the closed form
+    assert abs(ry["row_norm_diff_px"]) < abs(ry["diff_px"]) / 100
     fl = audit.focal_length_hypothesis(values)
     assert fl["rel_diff"].abs().max() < 2e-3
+    assert 4e-4 < fl["rel_diff"].abs().min() and fl["rel_diff"].abs().max() < 1e-3
+
+
+def test_printed_focal_lengths_relative_to_the_closed_form(values):
+    right = audit.intrinsics_comparison(values).query("camera == 'right'").set_index("parameter")
+    # relative to the printed value (rel_diff) and relative to the closed form
+    assert right.loc[["alpha_x", "alpha_y"], "rel_diff"].tolist() == pytest.approx([-0.0947, -0.0527], abs=1e-4)
+    over = (right["printed"] - right["closed_form"]) / right["closed_form"]
+    assert over[["alpha_x", "alpha_y"]].tolist() == pytest.approx([0.1046, 0.0556], abs=1e-4)
+
+
+def test_row_norm_findings_follow_the_rounding_rule(values):
+    table = audit.findings(values, SMALL)
+    rn = table[table["finding"].str.contains("is the row norm")]
+    assert len(rn) == 3
+    assert rn["finding"].str[:3].tolist() == ["M_l", "M_r", "M_r"]
+    assert rn["verdict"].tolist() == ["consistent", "inconsistent", "inconsistent"]
+    assert rn["finding"].str.contains("marginal").tolist() == [False, True, False]
+    # the m21 that makes |m2| the printed alpha_y of M_r breaks v0, so m21 does not explain the gap
+    assert "does not account" in rn["finding"].iloc[2]
+    cond = audit.entry_conditions(values, "right", "m21")
+    root = cond[cond["condition"].str.startswith("|m2| = printed") & (cond["m21"] < 0)].iloc[0]
+    v0 = audit.intrinsics_comparison(values).query("camera == 'right' and parameter == 'v0'").iloc[0]
+    assert abs(root["v0"] - v0["printed"]) > v0["rounding_px"]
+
+
+def test_row_norms_printed_as_alphas_pass_the_rounding_rule(tmp_path, camera):
+    # a camera whose "printed" alpha are the row norms of its rounded M, themselves rounded:
+    # the row-norm test must call every one of them consistent (the spread is not too tight)
+    values = _camera_values(tmp_path, *camera)
+    rows = _rows()
+    for cam in ("left", "right"):
+        M = audit.printed_matrix(values, cam)
+        for name, i in (("alpha_x", 0), ("alpha_y", 1)):
+            r = next(r for r in rows if r["quantity"] == name and r["camera"] == cam)
+            r["value"] = r["printed_text"] = f"{np.linalg.norm(M[i, :3]):.3f}"
+        for r in rows:
+            if r["camera"] == cam and r["quantity"] in ("M", "u0", "v0"):
+                same = values[(values["quantity"] == r["quantity"]) & (values["camera"] == cam)
+                              & (values["index"] == r["index"])].iloc[0]
+                r["value"] = r["printed_text"] = same["printed_text"]
+    table = audit.intrinsics_comparison(audit.load_paper_values(_write(tmp_path / "rn.csv", rows)))
+    alphas = table[table["parameter"].isin(["alpha_x", "alpha_y"])]
+    assert alphas["row_norm_consistent"].all()
+    assert not alphas["closed_form_consistent"].any()
 
 
 def test_m13_of_the_left_matrix(values):

@@ -67,6 +67,28 @@ def test_targets_and_table_are_reported_not_judged():
     assert len(table.splitlines()) == 4
 
 
+def test_summary_sentences_come_from_the_rows():
+    def row(method, n, median):
+        return {"method": method, "n_points": n, "median_s": median, "min_s": median, "max_s": median,
+                "repeats": 1}
+    rows = bench.add_ratios([row("opencv", 300, 0.02), row("paper", 300, 0.001), row("sweep81", 300, 0.1),
+                             row("tsai", 300, 0.004), row("linear", 300, 0.0005),
+                             row("opencv", 3000, 0.03), row("paper", 3000, 0.01), row("sweep81", 3000, 0.9),
+                             row("tsai", 3000, 0.006), row("linear", 3000, 0.003)])
+    text = bench.summary(rows)
+    assert text[0] == ("paper's method, fixed orders, 300 points: 1.00 ms, 0.050 of one cv2.calibrateCamera call "
+                       "(20 times faster than OpenCV); at 3000 points 0.333 (3.0 times faster than OpenCV)")
+    assert text[1] == ("81-combination sweep, 300 points: 5.0 OpenCV calls (0.100 s); at 3000 points "
+                       "30 OpenCV calls (0.90 s)")
+    assert "faster than the paper's method at 3000 points" in text[2]
+    assert text[3] == "DLT alone: 10 to 40 times faster than OpenCV (300 to 3000 points)"
+    assert text[4] == "slowest at 3000 points: sweep81, 0.90 s per run"
+    # without OpenCV there are no ratios, hence nothing to say; one size only: no "at N points" part
+    assert bench.summary([row("paper", 300, 0.001)]) == []
+    one = bench.summary(bench.add_ratios([row("opencv", 50, 0.02), row("paper", 50, 0.04)]))
+    assert one[0].endswith("(2.0 times as long as OpenCV)") and "; at" not in one[0]
+
+
 def test_cli_bench_writes_json(tmp_path, capsys):
     out = tmp_path / "b.json"
     assert main(["bench", "--sizes", "30,60", "--repeats", "1", "--json", str(out)]) == 0

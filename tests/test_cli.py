@@ -55,6 +55,8 @@ def test_calibrate_full_scenario_with_fixed_orders(tmp_path, scenario_csv, capsy
     ("X,Y,Z,uL,vL,uR,vR\n1,2,3,4,5,6,7\n", ["--methods", "magic"], "unknown method"),
     ("X,Y,Z,uL,vL,uR,vR\n1,2,3,4,5,6,7\n", ["--image-size", "0", "5"], "positive integer"),
     ("X,Y,Z,uL,vL,uR,vR\n1,2,3,4000,5,6,7\n", [], "outside the 3026x2166 image"),
+    ("X,Y,Z,uL,vL,uR,vR\n" + "".join(f"{x},{x * x % 7},{x % 3},100,100,200,200\n" for x in range(12)), [],
+     "all identical"),
 ])
 def test_bad_input_gives_one_line_and_exit_2(tmp_path, content, args, message):
     path = tmp_path / "p.csv"
@@ -75,3 +77,12 @@ def test_coplanar_points_are_refused(tmp_path, capsys):
     path.write_text("\n".join(rows) + "\n")
     assert main(["calibrate", str(path), *SIZE]) == 2
     assert "coplanar" in capsys.readouterr().err
+
+
+def test_fold_failures_name_the_training_set(tmp_path, scenario_csv, capsys):
+    pts = read_points_csv(scenario_csv)
+    path = tmp_path / "six.csv"
+    write_points_csv(path, pts.subset([0, 40, 200, 400, 600, 800]))
+    assert main(["calibrate", str(path), *SIZE, "--methods", "linear"]) == 2
+    err = capsys.readouterr().err
+    assert "calibrates on 5 of the 6 points" in err and len(err.strip().splitlines()) == 1

@@ -119,7 +119,7 @@ def test_paper_method_beats_linear_on_the_default_scenario(default_data):
     sz = d.scenario.image_size
     lin = error_statistics(fit_method("linear", d.calibration, image_size=sz).reconstruct_points(d.test), d.test.world)
     pap = error_statistics(fit_method("paper", d.calibration, image_size=sz).reconstruct_points(d.test), d.test.world)
-    assert pap["mean_dist"] < 0.85 * lin["mean_dist"]
+    assert pap["mean_dist"] < 0.5 * lin["mean_dist"]
 
 
 def test_bad_arguments(default_data):
@@ -134,3 +134,6 @@ def test_bad_arguments(default_data):
         fit_method("paper", d.calibration, image_size=(3026, 2166), orders=(3, 2))
     with pytest.raises(InputError, match="same number of rows"):
         fit_paper_camera(d.calibration.world, d.calibration.left[:-1])
+    for bad in ((3026,), "3026x2166", (0, 0)):
+        with pytest.raises(InputError, match="image_size"):
+            fit_paper_camera(d.calibration.world, d.calibration.left, image_size=bad)

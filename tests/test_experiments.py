@@ -53,11 +53,12 @@ def test_fig4_summary_definitions():
     assert s["min"] == -2.0 and np.isclose(s["mean 3-D"], np.mean(np.linalg.norm(e["a"], axis=1)))
 
 
-def test_selection_bias_columns():
-    out = selection_bias([0], base=Scenario(n_test=0, spacing=40.0), candidate_orders=(2, 3))
-    assert set(out["rule"]) == {"paper", "cv"}
-    assert np.allclose(out["gap"], out["fresh"] - out["estimate"])
-    assert (out["fresh"] >= out["best fresh"]).all()
+def test_the_paper_rule_is_optimistic_on_small_sets():
+    """Choosing and judging on the same 90 points under-estimates the error on fresh points."""
+    out = selection_bias([0, 1], base=Scenario(n_test=0, spacing=40.0))
+    paper = out[out["rule"] == "paper"]
+    assert (paper["n_points"] == 90).all()
+    assert paper["gap"].mean() > 0.02  # mm; measured about 0.07 (notebook 07)
 
 
 def test_monte_carlo_switch(monkeypatch):
@@ -89,4 +90,27 @@ def test_fig4_verdict_lines(default_data):
     models = fit_methods(default_data, ["linear", "paper", "tsai"])
     errors = {k: m.reconstruct_points(default_data.test) - default_data.test.world for k, m in models.items()}
     lines = fig4_verdict(fig4_summary(errors))
-    assert len(lines) == 7 and all(line.startswith("[") for line in lines)
+    assert len(lines) == 7
+    verdict = {line.split("] ")[1].split(":")[0] + ":" + line.split(":")[1][:12]: line[1:line.index("]")]
+               for line in lines}
+    assert any(v == "REPRODUCES" and "better than linear" in k for k, v in verdict.items())
+    # the linear model's errors are not mostly too large here: that claim does not reproduce
+    assert lines[0].startswith("[DOES NOT REPRODUCE]") and "too large" in lines[0]
+
+
+def test_held_out_errors_do_not_leak(default_data):
+    """Moving a point's true 3-D position changes its held-out error by exactly that amount:
+    the calibrations that reconstructed it never saw it (nested CV included)."""
+    from stereocal.evaluation import held_out_errors
+    from stereocal.points import StereoPoints
+
+    pts = default_data.calibration.subset(np.arange(0, len(default_data.calibration), 4))
+    size = default_data.scenario.image_size
+    moved_world = pts.world.copy()
+    moved_world[5] += [3.0, -2.0, 1.0]
+    moved = StereoPoints(moved_world, pts.left, pts.right)
+    for name, opts in (("linear", {}), ("paper", {"candidate_orders": (2, 3)})):
+        a = held_out_errors(name, pts, image_size=size, folds=5, **opts)
+        b = held_out_errors(name, moved, image_size=size, folds=5, **opts)
+        assert np.allclose(b[5], a[5] - [3.0, -2.0, 1.0], atol=1e-9)
+        assert not np.allclose(a, b)  # the moved point does calibrate the other folds

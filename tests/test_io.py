@@ -74,3 +74,18 @@ def test_bad_json(tmp_path):
 
 def test_errors_are_value_errors():
     assert issubclass(DataFileError, StereocalError) and issubclass(StereocalError, ValueError)
+
+
+def test_json_has_no_nan(tmp_path):
+    from stereocal.io import read_json, write_json
+
+    write_json(tmp_path / "x.json", {"a": float("nan"), "b": [1.0, float("inf")]})
+    assert read_json(tmp_path / "x.json") == {"a": None, "b": [1.0, None]}
+
+
+def test_an_outlier_is_not_taken_for_duplicates():
+    from stereocal.validation import check_duplicates
+
+    pts = np.column_stack([np.arange(20.0), np.arange(20.0) ** 2, np.ones(20)])
+    pts[3, 0] = 1e300
+    check_duplicates(pts, "world")  # no error: the other points are distinct

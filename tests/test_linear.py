@@ -4,6 +4,7 @@ import pytest
 from hypothesis import given, settings
 
 from stereocal.errors import DegenerateConfigurationError, IllConditionedError, InputError
+from stereocal.camera import project as project_points
 from stereocal.linear import decompose_projection, fit_dlt, normalize_projection
 
 from conftest import random_camera, seeds, world_cloud
@@ -137,3 +138,27 @@ def test_unknown_method(pinhole_data):
     d = pinhole_data.calibration
     with pytest.raises(ValueError, match="method"):
         fit_dlt(d.world, d.left, method="magic")
+
+
+def test_paper_formulation_refuses_an_origin_in_the_focal_plane(pinhole_data):
+    """m34 = 1 presumes the world origin is not in the camera's focal plane (eq. 5)."""
+    cam = pinhole_data.left
+    world = pinhole_data.calibration.world
+    # move the world origin onto the camera's focal plane, 100 mm off its centre
+    shift = cam.center + 100.0 * cam.R[0]
+    shifted = world - shift
+    uv = cam.project(world, distort=False)
+    with pytest.raises(IllConditionedError, match="focal plane"):
+        fit_dlt(shifted, uv, method="paper")
+    M = fit_dlt(shifted, uv, method="normalized")
+    assert np.abs(project_points(M, shifted) - uv).max() < 1e-6
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda uv: np.tile(uv[:1], (len(uv), 1)), "all identical"),
+    (lambda uv: np.column_stack([uv[:, 0], 2 * uv[:, 0] + 5]), "collinear"),
+])
+def test_pixels_that_do_not_spread_are_refused(pinhole_data, make, match):
+    d = pinhole_data.calibration
+    with pytest.raises(DegenerateConfigurationError, match=match):
+        fit_dlt(d.world[::25], make(d.left[::25]))

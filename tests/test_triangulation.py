@@ -1,9 +1,9 @@
 import cv2
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 
-from stereocal.errors import InputError
+from stereocal.errors import DegenerateConfigurationError, InputError
 from stereocal.linear import normalize_projection
 from stereocal.triangulation import triangulate
 
@@ -34,10 +34,9 @@ def test_random_stereo_pairs(seed):
     rng = np.random.default_rng(seed)
     a, b = random_camera(rng), random_camera(rng)
     world = world_cloud(rng, a, 40)
+    assume(np.linalg.norm(a.center - b.center) > 50)  # a usable baseline
     X = triangulate(a.P, b.P, a.project(world, distort=False), b.project(world, distort=False))
-    ok = np.linalg.norm(a.center - b.center) > 50  # a usable baseline
-    if ok:
-        assert np.abs(X - world).max() / np.abs(world).max() < 1e-7
+    assert np.abs(X - world).max() / np.abs(world).max() < 1e-7
 
 
 def test_mismatched_inputs_are_refused(default_data):
@@ -46,3 +45,9 @@ def test_mismatched_inputs_are_refused(default_data):
         triangulate(d.left.P, d.right.P, d.calibration.left[:5], d.calibration.right[:6])
     with pytest.raises(InputError, match=r"M_right: expected shape \(3, 4\)"):
         triangulate(d.left.P, d.right.P[:, :3], d.calibration.left, d.calibration.right)
+
+
+def test_coincident_cameras_are_refused(default_data):
+    d = default_data
+    with pytest.raises(DegenerateConfigurationError, match="same ray"):
+        triangulate(d.left.P, d.left.P, d.calibration.left, d.calibration.left)

@@ -1,6 +1,10 @@
 """Execute the study's notebooks in order, in place, in fresh kernels.
 
-Usage: python tools/run_notebooks.py [FOLDER_OR_NOTEBOOK ...]
+Usage: python tools/run_notebooks.py [--output-dir DIR] [FOLDER_OR_NOTEBOOK ...]
+
+With --output-dir the executed notebooks are written there instead of in
+place (the full Monte Carlo run uses it, so that it never rewrites the
+committed notebooks).
 
 Timing metadata is not recorded, so a rerun changes a notebook only where an
 output changed. Prints each notebook's wall time and the total.
@@ -25,6 +29,10 @@ def notebooks(args: list[str]) -> list[Path]:
 
 
 def main(argv: list[str]) -> int:
+    out_dir = None
+    if argv[:1] == ["--output-dir"]:
+        out_dir, argv = Path(argv[1]), argv[2:]
+        out_dir.mkdir(parents=True, exist_ok=True)
     total = time.perf_counter()
     for path in notebooks(argv):
         start = time.perf_counter()
@@ -32,7 +40,7 @@ def main(argv: list[str]) -> int:
         client = NotebookClient(nb, timeout=600, kernel_name="python3", record_timing=False,
                                 resources={"metadata": {"path": str(path.parent)}})
         client.execute()
-        nbformat.write(nb, path)
+        nbformat.write(nb, out_dir / path.name if out_dir else path)
         print(f"{path}: executed in {time.perf_counter() - start:.1f} s", flush=True)
     print(f"all notebooks: {time.perf_counter() - total:.1f} s")
     return 0

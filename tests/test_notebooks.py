@@ -1,0 +1,23 @@
+"""The committed notebooks are executed: nbval can only compare outputs that are stored."""
+
+from pathlib import Path
+
+import nbformat
+import pytest
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9]*.ipynb"))
+
+
+def test_there_are_notebooks():
+    assert len(NOTEBOOKS) >= 9
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_is_committed_executed_top_to_bottom(path):
+    nb = nbformat.read(path, as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    counts = [c.execution_count for c in code]
+    assert all(isinstance(n, int) for n in counts), f"{path.name}: cells without stored execution"
+    assert counts == sorted(counts), f"{path.name}: cells were not run top to bottom"
+    assert sum(len(c.outputs) for c in code) >= len(code) // 2, f"{path.name}: outputs missing"
+    assert not any(o.get("output_type") == "error" for c in code for o in c.outputs)

@@ -7,4 +7,7 @@ Non-Linear Camera Model", Journal of Huaqiao University (Natural Science) 29(4).
 from .errors import (ConvergenceError, DataFileError, DegenerateConfigurationError,
                      IllConditionedError, InputError, StereocalError)
 
+__all__ = ["StereocalError", "InputError", "DegenerateConfigurationError", "IllConditionedError",
+           "ConvergenceError", "DataFileError"]
+
 __version__ = "0.1.0"

@@ -37,7 +37,7 @@ from .camera import Camera, Distortion, Intrinsics, projection_matrix
 from .errors import (ConvergenceError, DegenerateConfigurationError, IllConditionedError,
                      InputError)
 from .linear import decompose_projection, fit_dlt
-from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_not_coplanar,
+from .validation import (as_image_size, as_matrix, as_rotation, as_points, check_duplicates, check_not_coplanar,
                          check_same_length)
 
 __all__ = ["TsaiCamera", "fit_tsai_camera", "OpenCVCamera", "fit_opencv_camera",
@@ -159,10 +159,7 @@ class TsaiCamera:
     rms: float = float("nan")
 
     def __post_init__(self) -> None:
-        R = as_matrix(self.R, "R", (3, 3))
-        if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
-            raise InputError("R: must be a proper rotation matrix (orthonormal, det = +1)")
-        object.__setattr__(self, "R", R)
+        object.__setattr__(self, "R", as_rotation(self.R))
         object.__setattr__(self, "T", as_matrix(np.ravel(self.T), "T", (3,)))
         object.__setattr__(self, "center", tuple(float(c) for c in as_matrix(self.center, "center", (2,))))
         object.__setattr__(self, "pixel_size",

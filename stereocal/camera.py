@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ConvergenceError, InputError
-from .validation import as_matrix, as_points
+from .validation import as_matrix, as_points, as_rotation
 
 __all__ = [
     "Intrinsics",
@@ -106,10 +106,7 @@ class Camera:
     image_size: tuple[int, int] = (0, 0)
 
     def __post_init__(self) -> None:
-        R = as_matrix(self.R, "R", (3, 3))
-        if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
-            raise InputError("R: must be a proper rotation matrix (orthonormal, det = +1)")
-        object.__setattr__(self, "R", R)
+        object.__setattr__(self, "R", as_rotation(self.R))
         object.__setattr__(self, "t", as_matrix(np.ravel(self.t), "t", (3,)))
 
     @property

@@ -7,7 +7,6 @@ on stderr and exit code 2.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import warnings
 

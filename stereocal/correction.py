@@ -32,14 +32,13 @@ reports the condition number of its design matrix).
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
-from .linear import MIN_DLT_POINTS, dlt_conditioning, fit_dlt
+from .linear import MIN_DLT_POINTS, dlt_conditioning, fit_dlt, normalize_projection
 from .validation import as_image_size, as_points, check_same_length
 
 __all__ = [
@@ -407,8 +406,6 @@ def fit_paper_camera(world, image, *, image_size=None, order_u: int = 3, order_v
 
 
 def _relative_change(A: np.ndarray, B: np.ndarray) -> float:
-    from .linear import normalize_projection
-
     A, B = normalize_projection(A), normalize_projection(B)
     return float(np.abs(A - B).max() / np.abs(B).max())
 

@@ -157,7 +157,6 @@ def fig4_verdict(summary: pd.DataFrame, *, linear: str = "linear", corrected: st
     paper's -0.546 um is indistinguishable from zero at the sample size of Fig. 4.
     """
     lin, cor = summary.loc[linear], summary.loc[corrected]
-    p_lin, p_cor = PAPER_FIG4["linear"], PAPER_FIG4["paper"]
 
     def yes(ok):
         return "REPRODUCES" if ok else "DOES NOT REPRODUCE"

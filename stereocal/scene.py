@@ -22,7 +22,7 @@ linear model's 3-D error lands near the paper's 1.87 mm (notebook 01).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from .errors import DegenerateConfigurationError, InputError
 
-__all__ = ["as_points", "as_matrix", "as_image_size", "check_same_length", "check_duplicates",
+__all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "check_same_length", "check_duplicates",
            "check_not_coplanar", "check_image_spread"]
 
 
@@ -104,6 +104,14 @@ def check_not_coplanar(world: np.ndarray, name: str, *, rel_tol: float = 1e-6) -
             f"sigma_min/sigma_max = {flat:.2e} < {rel_tol:g}); a projection matrix needs "
             "non-coplanar 3-D points"
         )
+
+
+def as_rotation(values, name: str = "R") -> np.ndarray:
+    """A 3x3 proper rotation (orthonormal, det +1, to 1e-9), or :class:`InputError`."""
+    R = as_matrix(values, name, (3, 3))
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+        raise InputError(f"{name}: must be a proper rotation matrix (orthonormal, det = +1)")
+    return R
 
 
 def as_image_size(image_size, name: str = "image_size") -> tuple[int, int]:

@@ -1,14 +1,12 @@
 import numpy as np
 import pytest
 
-from stereocal.camera import project
 from stereocal.correction import (Scaling, central_points, design_condition, design_matrix,
                                   effective_n_central, fit_axis_polynomial, fit_paper_camera,
                                   monomial_exponents, n_terms)
 from stereocal.errors import IllConditionedError, InputError
 from stereocal.linear import dlt_conditioning, fit_dlt, normalize_projection
 from stereocal.methods import fit_method
-from stereocal.scene import Scenario, generate
 from stereocal.sweep import error_statistics
 
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from stereocal.errors import DataFileError, StereocalError
-from stereocal.io import read_cameras_json, read_points_csv, write_points_csv
+from stereocal.io import read_cameras_json, read_points_csv
 from stereocal.scene import write_scenario
 
 HEADER = "X,Y,Z,uL,vL,uR,vR\n"

@@ -1,6 +1,3 @@
-import itertools
-import warnings
-
 import numpy as np
 import pytest
 

@@ -472,7 +472,7 @@ def dlt_skew_reference(scenario=None) -> pd.DataFrame:
     for cam, image in (("left", cal.left), ("right", cal.right)):
         for fit, idx in (("all calibration points", np.arange(len(cal))),
                          ("central points", central_points(image, 21, centre, cal.world))):
-            M = fit_dlt(cal.world[idx], image[idx], method="paper")
+            M = fit_dlt(cal.world[idx], image[idx], formulation="m34")
             rows.append({"camera": cam, "fitted on": fit, "points": len(idx),
                          "angle_r1_r2_deg": rotation_consistency(M)["angle_r1_r2_deg"]})
     return pd.DataFrame(rows)
@@ -983,10 +983,10 @@ def least_squares_bias(scenario=None, *, n_central: int = 21) -> pd.DataFrame:
                               central_points(cal.right, n_central, centre, cal.world))
     rows = []
     for fit_name, (il, ir) in fits.items():
-        Ml = fit_dlt(cal.world[il], cal.left[il], method="paper")
-        Mr = fit_dlt(cal.world[ir], cal.right[ir], method="paper")
+        Ml = fit_dlt(cal.world[il], cal.left[il], formulation="m34")
+        Mr = fit_dlt(cal.world[ir], cal.right[ir], formulation="m34")
         for ev_name, pts in (("calibration points", cal), ("test points", test)):
-            e = triangulate(Ml, Mr, pts.left, pts.right) - pts.world
+            e = triangulate([Ml, Mr], [pts.left, pts.right]) - pts.world
             rows.append({"fitted on": fit_name, "fit points (left, right)": f"{len(il)}, {len(ir)}",
                          "evaluated on": ev_name, "n": len(pts),
                          "mean_X": e[:, 0].mean(), "mean_Y": e[:, 1].mean(), "mean_Z": e[:, 2].mean(),

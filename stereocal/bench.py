@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .points import StereoPoints
+from .points import MultiViewPoints
 
 __all__ = ["METHODS", "METHOD_DESCRIPTIONS", "BENCH_SPACING", "MIN_POINTS", "DEFAULT_SIZES", "TARGETS",
            "PointSet", "parse_sizes", "benchmark_scenario", "available_points", "make_point_sets",
@@ -93,7 +93,7 @@ class PointSet:
     """One benchmark input: ``n_points`` stereo correspondences and the image size."""
 
     n_points: int
-    points: StereoPoints
+    points: MultiViewPoints
     image_size: tuple[int, int]
     seed: int
 
@@ -134,7 +134,7 @@ def benchmark_scenario():
     return Scenario(spacing=BENCH_SPACING)
 
 
-def available_points(scenario=None) -> tuple[StereoPoints, tuple[int, int]]:
+def available_points(scenario=None) -> tuple[MultiViewPoints, tuple[int, int]]:
     """All calibration points both cameras see in ``scenario``, and its image size."""
     from .scene import generate
 
@@ -185,7 +185,7 @@ def method_calls(point_set: PointSet) -> dict:
 
     return {
         "linear": lambda: fit_dlt(world, left),
-        "paper": lambda: fit_paper_camera(world, left, image_size=size, order_u=3, order_v=2),
+        "paper": lambda: fit_paper_camera(world, left, image_size=size, orders=(3, 2)),
         "sweep81": lambda: sweep_orders(pts, image_size=size, strict=False),
         "tsai": lambda: fit_tsai_camera(world, left, image_size=size),
         "opencv": opencv,

@@ -1,12 +1,14 @@
-"""Command line: ``python -m stereocal calibrate`` and ``python -m stereocal bench``.
+"""Command line: ``python -m stereocal calibrate | reconstruct | bench``.
 
 Errors in the input or the arguments end the program with a one-line message
-on stderr and exit code 2.
+on stderr and exit code 2. ``calibrate`` exits 0 when at least one method
+produced results and 3 when every method failed.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import warnings
 
@@ -14,15 +16,12 @@ import cv2
 import numpy as np
 
 from .errors import StereocalError
-from .evaluation import default_folds, held_out_errors, summary_statistics
-from .io import read_points_csv, write_json
-from .methods import fit_method
+from .io import read_json, read_observations_csv, read_points_csv, write_columns_csv, write_json
+from .report import (DEFAULT_METHODS, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report,
+                     reconstruct_from_calibration)
+from .validation import as_image_sizes
 
-__all__ = ["main"]
-
-CALIBRATE_METHODS = ("linear", "paper", "tsai", "opencv")
-#: Accepted by --methods besides the defaults (slower: see notebook 07).
-OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1")
+__all__ = ["main", "build_parser"]
 
 
 class _UsageError(Exception):
@@ -44,26 +43,51 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m stereocal",
-                     description="Polynomial stereo calibration (Guo, Jiang & Wu 2008) and its baselines.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
 
-    cal = sub.add_parser("calibrate", help="calibrate a stereo rig from a CSV of 3-D/2-D correspondences")
-    cal.add_argument("points", help="CSV with a header row and columns X,Y,Z,uL,vL,uR,vR")
-    cal.add_argument("--image-size", nargs=2, type=_positive_int, metavar=("W", "H"), required=True,
-                     help="image width and height in pixels (origin top-left)")
-    cal.add_argument("--json", metavar="OUT.json", help="also write the results as JSON")
-    cal.add_argument("--orders", nargs=4, type=int, metavar=("PL", "QL", "PR", "QR"),
-                     help="fixed polynomial orders for the paper's method (default: chosen by "
-                          "cross-validation among 2, 3, 4)")
-    cal.add_argument("--methods", default=",".join(CALIBRATE_METHODS),
-                     help=f"comma-separated methods (default: {','.join(CALIBRATE_METHODS)}; "
+
+def _add_calibrate(sub) -> None:
+    cal = sub.add_parser("calibrate", help="calibrate cameras from a CSV of 3-D/2-D correspondences")
+    cal.add_argument("points", help="CSV with a header row and columns X,Y,Z,u1,v1,...,uN,vN "
+                                    "(or uL,vL,uR,vR; or u,v for one camera)")
+    cal.add_argument("--image-size", nargs="+", type=_positive_int, metavar="W H", required=True,
+                     help="image width and height in pixels (origin top-left), for every camera, or one "
+                          "W H pair per camera")
+    cal.add_argument("--json", metavar="OUT.json", help="also write the results and calibrations as JSON")
+    cal.add_argument("--orders", nargs="+", type=_non_negative_int, metavar="P Q",
+                     help="fixed polynomial orders for the paper's method, one P Q pair per camera "
+                          "(default: chosen by cross-validation among 2, 3, 4)")
+    cal.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                     help=f"comma-separated methods (default: {','.join(DEFAULT_METHODS)}; "
                           f"also: {','.join(OPTIONAL_METHODS)})")
     cal.add_argument("--folds", type=_positive_int,
                      help="folds of the held-out evaluation (default: leave-one-out up to 100 "
                           "points, 10-fold beyond)")
+    cal.add_argument("--test", metavar="TEST.csv",
+                     help="calibrate on every point of POINTS and report the errors of these points "
+                          "(same columns) instead of cross-validating")
     cal.add_argument("--seed", type=int, default=0, help="seed of the fold assignment (default 0)")
+    cal.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m stereocal",
+                     description="Polynomial camera calibration (Guo, Jiang & Wu 2008) and its baselines.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_calibrate(sub)
+    rec = sub.add_parser("reconstruct", help="3-D points from pixel observations with a saved calibration")
+    rec.add_argument("calibration", help="JSON written by calibrate --json")
+    rec.add_argument("observations", help="CSV with the calibration's pixel columns (u1,v1,... or uL,vL,uR,vR); "
+                                          "other columns are carried through")
+    rec.add_argument("--method", required=True, help="which method's calibration to apply")
+    rec.add_argument("--out", required=True, metavar="XYZ.csv", help="output CSV")
 
     bench = sub.add_parser("bench", help="time the methods against cv2.calibrateCamera")
     bench.add_argument("--json", metavar="OUT.json", help="also write the timings as JSON")
@@ -72,52 +96,77 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _calibrate(args) -> int:
-    points = read_points_csv(args.points)
-    names = [m.strip() for m in args.methods.split(",") if m.strip()]
-    unknown = [m for m in names if m not in CALIBRATE_METHODS + OPTIONAL_METHODS]
+def _method_names(text: str) -> list[str]:
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in names if m not in DEFAULT_METHODS + OPTIONAL_METHODS]
     if unknown or not names:
         raise StereocalError(f"--methods: unknown method(s) {', '.join(unknown) or '(none)'}; choose from "
-                             f"{', '.join(CALIBRATE_METHODS + OPTIONAL_METHODS)}")
-    image_size = tuple(args.image_size)
-    for side, uv in (("left", points.left), ("right", points.right)):
-        outside = ((uv < 0) | (uv > np.array(image_size) - 1 + 0.5)).any(axis=1)
-        if outside.any():
-            row = int(np.flatnonzero(outside)[0]) + 2
-            raise StereocalError(f"{args.points}: row {row}: the {side} pixel lies outside the "
-                                 f"{image_size[0]}x{image_size[1]} image given by --image-size")
-    folds = default_folds(len(points)) if args.folds is None else args.folds
-    if folds > len(points):
-        raise StereocalError(f"--folds: {folds} folds for {len(points)} points")
-    scheme = "leave-one-out" if folds == len(points) else f"{folds}-fold cross-validation"
-    paper_opts = {"orders": tuple(args.orders)} if args.orders else {"orders": "cv"}
-    result = {"input": str(args.points), "n_points": len(points), "image_size": list(image_size),
-              "held_out": {"scheme": scheme, "folds": folds, "seed": args.seed}, "methods": {}}
-    rows = []
-    with warnings.catch_warnings():
+                             f"{', '.join(DEFAULT_METHODS + OPTIONAL_METHODS)}")
+    return list(dict.fromkeys(names))
+
+
+def _image_sizes(values: list[int], n_cameras: int) -> list:
+    if len(values) == 2:
+        return as_image_sizes(tuple(values), n_cameras)
+    if len(values) != 2 * n_cameras:
+        raise StereocalError(f"--image-size: expected W H for every camera, or {n_cameras} W H pairs; "
+                             f"got {len(values)} numbers")
+    return as_image_sizes([tuple(values[i:i + 2]) for i in range(0, len(values), 2)], n_cameras)
+
+
+@contextlib.contextmanager
+def _progress_bar(total: int, quiet: bool):
+    """A tqdm bar on stderr after 2 s; silent when stderr is not a terminal or with --quiet."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, file=sys.stderr, delay=2.0, unit="fit", leave=False) as bar:
+        yield lambda: bar.update(1)
+
+
+def _calibrate(args) -> int:
+    points = read_points_csv(args.points)
+    names = _method_names(args.methods)
+    sizes = _image_sizes(args.image_size, points.n_cameras)
+    check_pixels_inside(points, sizes, args.points)
+    test = None
+    if args.test:
+        if args.folds is not None:
+            raise StereocalError("--folds: a test set (--test) replaces the cross-validation; give one or the other")
+        test = read_points_csv(args.test)
+        check_pixels_inside(test, sizes, args.test)
+    if args.orders is not None and len(args.orders) != 2 * points.n_cameras:
+        raise StereocalError(f"--orders: expected one P Q pair per camera ({2 * points.n_cameras} numbers), "
+                             f"got {len(args.orders)}")
+    folds = None if test is not None else args.folds
+    n_fits = len(names) * (1 + (folds or (len(points) if len(points) <= 100 else 10)) * (test is None))
+    with warnings.catch_warnings(), _progress_bar(n_fits, args.quiet) as progress:
         warnings.simplefilter("ignore")
-        for name in names:
-            opts = paper_opts if name == "paper" else {}
-            model = fit_method(name, points, image_size=image_size, **opts)
-            errors = held_out_errors(name, points, image_size=image_size, folds=folds, seed=args.seed, **opts)
-            stats = summary_statistics(errors)
-            entry = {"loo": {**stats, "scheme": scheme}, "calibration": model.to_dict()}
-            result["methods"][name] = entry
-            rows.append((name, stats, _orders_text(model)))
-    print(f"{len(points)} points from {args.points}; held-out 3-D error ({scheme}), world units")
-    print(f"{'method':<9} {'mean':>10} {'median':>10} {'rms':>10} {'max':>10}  orders")
-    for name, s, orders in rows:
-        print(f"{name:<9} {s['mean']:>10.4f} {s['median']:>10.4f} {s['rms']:>10.4f} {s['max']:>10.4f}  {orders}")
+        result = calibration_report(points, image_size=sizes, methods=names, folds=folds, seed=args.seed,
+                                    test=test, orders=args.orders, source=args.points, progress=progress)
+    if test is not None:
+        result["evaluation"]["test"] = str(args.test)
+    print("\n".join(format_report(result)))
     if args.json:
         write_json(args.json, result)
+    return 0 if any("error" not in e for e in result["methods"].values()) else 3
+
+
+def _reconstruct(args) -> int:
+    calibration = read_json(args.calibration)
+    if not isinstance(calibration, dict) or "cameras" not in calibration:
+        raise StereocalError(f"{args.calibration}: not a calibration written by calibrate --json")
+    pixels, others = read_observations_csv(args.observations, calibration["cameras"])
+    X, residuals = reconstruct_from_calibration(calibration, args.method, pixels)
+    columns = {**others, "X": X[:, 0], "Y": X[:, 1], "Z": X[:, 2]}
+    columns.update({f"residual_{name}_px": r for name, r in residuals.items()})
+    write_columns_csv(args.out, columns, decimals=9)
+    missing = int(np.isnan(X[:, 0]).sum())
+    print(f"{len(X) - missing} of {len(X)} points reconstructed with {args.method} to {args.out}"
+          + (f"; {missing} seen by fewer than two cameras left empty" if missing else ""))
     return 0
-
-
-def _orders_text(model) -> str:
-    o = model.info.get("orders")
-    if not o:
-        return ""
-    return f"L {o['left']['P']}/{o['left']['Q']}, R {o['right']['P']}/{o['right']['Q']}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -126,14 +175,13 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         if args.command == "calibrate":
             return _calibrate(args)
+        if args.command == "reconstruct":
+            return _reconstruct(args)
         if args.command == "bench":
             from .bench import run_benchmark
 
             return run_benchmark(args)
-    except _UsageError as exc:
-        print(f"stereocal: error: {exc}", file=sys.stderr)
-        return 2
-    except (StereocalError, OSError) as exc:
+    except (_UsageError, StereocalError, OSError) as exc:
         print(f"stereocal: error: {exc}", file=sys.stderr)
         return 2
     except (np.linalg.LinAlgError, cv2.error) as exc:  # a numerical failure on degenerate data

@@ -38,21 +38,24 @@ import numpy as np
 
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
-from .linear import MIN_DLT_POINTS, dlt_conditioning, fit_dlt, normalize_projection
-from .validation import as_image_size, as_points, check_same_length
+from .linear import DLT_FORMULATIONS, MIN_DLT_POINTS, dlt_conditioning, fit_dlt, normalize_projection
+from .validation import as_image_size, as_matrix, as_points, check_same_length
 
 __all__ = [
-    "BASES", "Scaling", "monomial_exponents", "n_terms", "design_matrix", "design_condition",
-    "AxisPolynomial", "fit_axis_polynomial", "ErrorModel", "PaperCamera", "central_points",
-    "effective_n_central", "fit_paper_camera", "fit_paper_stereo", "MAX_CONDITION",
+    "BASES", "SCALINGS", "Scaling", "monomial_exponents", "n_terms", "design_matrix", "design_condition",
+    "AxisPolynomial", "fit_axis_polynomial", "ErrorModel", "PaperOptions", "PaperCamera", "central_points",
+    "effective_n_central", "OrderFamily", "fit_order_family", "fit_paper_camera", "MAX_CONDITION",
 ]
 
 BASES = ("tensor", "total")
+SCALINGS = ("image", "bbox", "raw")
 #: Design matrices with a larger 2-norm condition number are refused.
 MAX_CONDITION = 1e12
 #: Smallest inverse condition of the normalised DLT on the central points used for
 #: the initial linear fit; see :func:`central_points`.
 MIN_CENTRAL_CONDITIONING = 1e-2
+#: The same, with the normalisation of all the calibration points (the rig's scale).
+MIN_CENTRAL_RIG_CONDITIONING = 1e-3
 
 
 @dataclass(frozen=True)
@@ -143,9 +146,21 @@ class AxisPolynomial:
         return design_matrix(uv, self.order, self.basis, self.scaling) @ self.coef
 
     def to_dict(self) -> dict:
+        s = self.scaling
         return {"order": self.order, "basis": self.basis,
                 "exponents": self.exponents.tolist(), "coef": self.coef.tolist(),
-                "condition": self.condition}
+                "scaling": {"cu": s.cu, "cv": s.cv, "su": s.su, "sv": s.sv}, "condition": self.condition}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "AxisPolynomial":
+        """The polynomial :meth:`to_dict` wrote; the coefficient count must match order and basis."""
+        order, basis = int(d["order"]), str(d["basis"])
+        coef = np.asarray(d["coef"], dtype=float)
+        if coef.shape != (n_terms(order, basis),) or not np.isfinite(coef).all():
+            raise InputError(f"coef: expected {n_terms(order, basis)} finite coefficients for order {order} "
+                             f"({basis} basis), got {coef.size}")
+        scaling = Scaling(**{k: float(d["scaling"][k]) for k in ("cu", "cv", "su", "sv")})
+        return cls(order, basis, coef, scaling, float(d.get("condition", np.nan)))
 
 
 def fit_axis_polynomial(uv: np.ndarray, target: np.ndarray, order: int, *, basis: str = "tensor",
@@ -194,6 +209,54 @@ class ErrorModel:
         return uv + self(uv)
 
 
+@dataclass(frozen=True)
+class PaperOptions:
+    """How the paper's method is run on one camera: the choices the paper leaves open.
+
+    Attributes
+    ----------
+    basis : {"tensor", "total"}
+        Reading of eq. (7) (see the module docstring).
+    scaling : {"image", "bbox", "raw"}
+        Coordinates in which the powers of eq. (7) are taken (:meth:`Scaling.make`).
+    dlt : {"m34", "normalized"}
+        Formulation of the linear fits: the paper's eq. (5) with ``m34 = 1``, or
+        Hartley's normalised DLT (:func:`~stereocal.linear.fit_dlt`).
+    n_central : int or None
+        Points nearest the image centre used for the initial linear fit (21 in
+        the paper; see :func:`effective_n_central` for small sets; ``None``: all).
+    max_condition : float
+        Design matrices of eq. (7) with a larger condition number are refused.
+    iterations : int
+        1 runs the paper's method. More repeats steps 1-3 with the refitted M in
+        place of the central-point fit, until M changes by less than 1e-10
+        (relative) or ``iterations`` is reached (a variant, not the paper's).
+    """
+
+    basis: str = "tensor"
+    scaling: str = "image"
+    dlt: str = "m34"
+    n_central: int | None = 21
+    max_condition: float = MAX_CONDITION
+    iterations: int = 1
+
+    def __post_init__(self) -> None:
+        if self.basis not in BASES:
+            raise InputError(f"basis: expected one of {BASES}, got {self.basis!r}")
+        if self.scaling not in SCALINGS:
+            raise InputError(f"scaling: expected one of {SCALINGS}, got {self.scaling!r}")
+        if self.dlt not in DLT_FORMULATIONS:
+            raise InputError(f"dlt: expected one of {DLT_FORMULATIONS}, got {self.dlt!r}")
+        if self.n_central is not None and (isinstance(self.n_central, bool) or int(self.n_central) != self.n_central
+                                           or self.n_central < MIN_DLT_POINTS):
+            raise InputError(f"n_central: the linear fit needs an integer of at least {MIN_DLT_POINTS} points "
+                             f"(or None for all), got {self.n_central!r}")
+        if isinstance(self.iterations, bool) or int(self.iterations) != self.iterations or self.iterations < 1:
+            raise InputError(f"iterations: must be an integer >= 1, got {self.iterations!r}")
+        if not self.max_condition > 1:
+            raise InputError(f"max_condition: must be > 1, got {self.max_condition!r}")
+
+
 @dataclass(frozen=True, eq=False)
 class PaperCamera:
     """A camera calibrated by the paper's method.
@@ -236,11 +299,22 @@ class PaperCamera:
 
     def to_dict(self) -> dict:
         s = self.scaling
-        return {"M": self.M.tolist(), "M_initial": self.M_initial.tolist(),
+        return {"model": "paper", "M": self.M.tolist(), "M_initial": self.M_initial.tolist(),
                 "orders": {"P": self.orders[0], "Q": self.orders[1]}, "basis": self.basis,
                 "scaling": {"cu": s.cu, "cv": s.cv, "su": s.su, "sv": s.sv},
-                "n_central": int(len(self.central)), "iterations": self.iterations,
+                "central": [int(i) for i in self.central], "n_central": int(len(self.central)),
+                "iterations": self.iterations,
                 "delta_u": self.error_model.du.to_dict(), "delta_v": self.error_model.dv.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PaperCamera":
+        """The camera :meth:`to_dict` wrote (raises :class:`InputError` naming a bad field)."""
+        try:
+            du, dv = (AxisPolynomial.from_dict(d[k]) for k in ("delta_u", "delta_v"))
+            return cls(as_matrix(d["M"], "M", (3, 4)), as_matrix(d["M_initial"], "M_initial", (3, 4)),
+                       ErrorModel(du, dv), np.asarray(d.get("central", []), dtype=int), int(d.get("iterations", 1)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"paper camera: missing or malformed field ({exc.__class__.__name__}: {exc})") from None
 
 
 def effective_n_central(n_points: int, n_central: int | None) -> int:
@@ -265,23 +339,48 @@ def effective_n_central(n_points: int, n_central: int | None) -> int:
 
 
 def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None = None, *,
-                   min_conditioning: float = MIN_CENTRAL_CONDITIONING) -> np.ndarray:
+                   min_conditioning: float = MIN_CENTRAL_CONDITIONING,
+                   min_rig_conditioning: float = MIN_CENTRAL_RIG_CONDITIONING) -> np.ndarray:
     """Indices of the ``n`` observed points nearest ``center`` (step 1), sorted.
 
     The paper takes the 21 points nearest the image centre. If ``world`` is
-    given and those points leave the linear fit ill-posed, which happens when
-    the image centre falls on one face of the block (the nearest points are then
-    coplanar, or a plane plus a few points on a line), the next nearest points
-    are added until the normalised DLT's inverse condition
-    (:func:`~stereocal.linear.dlt_conditioning`) reaches ``min_conditioning``.
-    The number actually used is the length of the result.
+    given and those points leave the linear fit ill-posed, the next nearest
+    points are added until it is well-posed, by two tests of the normalised
+    DLT's inverse condition (:func:`~stereocal.linear.dlt_conditioning`):
+
+    * at the points' own scale, ``>= min_conditioning``: fails when the image
+      centre falls on one face of the block (the nearest points are coplanar,
+      or a plane plus a few points on a line);
+    * at the scale of all the calibration points, ``>= min_rig_conditioning``:
+      fails when many points crowd the image centre (a dense grid, or repeated
+      measurements of the same targets), so that the nearest ``n`` cover a patch
+      too small to fix a camera for the whole rig, however well spread they are
+      at their own scale.
+
+    The number is grown by doubling, then bisection between the last failing
+    and the first passing count, so that a dense set needs a few dozen DLT
+    conditionings, not one per added point. The number actually used is the
+    length of the result (every point if no count passes).
     """
     d2 = ((image - np.asarray(center, dtype=float)) ** 2).sum(axis=1)
     order = np.argsort(d2, kind="stable")
-    if world is not None:
-        while n < len(order) and dlt_conditioning(world[order[:n]], image[order[:n]]) < min_conditioning:
-            n += 1
-    return np.sort(order[:n])
+    if world is None or n >= len(order):
+        return np.sort(order[:n])
+
+    def well_posed(k: int) -> bool:
+        sub = order[:k]
+        return (dlt_conditioning(world[sub], image[sub]) >= min_conditioning
+                and dlt_conditioning(world[sub], image[sub], normalize_like=(world, image)) >= min_rig_conditioning)
+
+    lo, hi = n, n  # lo fails (or is the start), hi is the candidate
+    while not well_posed(hi):
+        if hi == len(order):
+            return np.sort(order)
+        lo, hi = hi, min(2 * hi, len(order))
+    while hi - lo > 1 and hi > n:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if well_posed(mid) else (mid, hi)
+    return np.sort(order[:hi])
 
 
 def _center_of(image_size, image: np.ndarray) -> np.ndarray:
@@ -292,67 +391,81 @@ def _center_of(image_size, image: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class _CameraFamily:
-    """Everything the order sweep needs for one camera, fitted once per order."""
+class OrderFamily:
+    """One camera fitted by the paper's method at several orders at once (Section 4, steps 1-3).
+
+    ``delta_u`` depends only on P and ``delta_v`` only on Q, so each is fitted
+    once per order, and M is refitted once per ``(P, Q)`` pair; the initial
+    linear fit (step 1) is shared by all.
+
+    Attributes
+    ----------
+    M_initial : ndarray (3, 4)
+    central : ndarray of int
+    du, dv : dict
+        Order -> fitted :class:`AxisPolynomial`.
+    M : dict
+        ``(P, Q)`` -> refitted M (eq. 8).
+    failures : dict
+        ``("u" or "v", order)`` -> why that polynomial could not be fitted.
+    """
 
     M_initial: np.ndarray
     central: np.ndarray
-    du: dict  # P -> AxisPolynomial
-    dv: dict  # Q -> AxisPolynomial
-    M: dict  # (P, Q) -> refitted M
-    failures: dict = field(default_factory=dict)  # order or (P, Q) -> message
+    du: dict
+    dv: dict
+    M: dict
+    failures: dict = field(default_factory=dict)
+
+    def camera(self, P: int, Q: int, iterations: int = 1) -> PaperCamera:
+        """The :class:`PaperCamera` of orders ``(P, Q)``."""
+        if (P, Q) not in self.M:
+            raise IllConditionedError(f"orders: (P, Q) = ({P}, {Q}) could not be fitted: "
+                                      f"{self.failures.get(('u', P)) or self.failures.get(('v', Q))}")
+        return PaperCamera(self.M[(P, Q)], self.M_initial, ErrorModel(self.du[P], self.dv[Q]), self.central,
+                           iterations)
 
 
-def _validate(world, image, name):
-    world = as_points(world, "world", 3, min_count=MIN_DLT_POINTS)
-    image = as_points(image, name, 2, min_count=MIN_DLT_POINTS)
-    check_same_length(world=world, **{name: image})
-    return world, image
+def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, options: PaperOptions = PaperOptions(),
+                     strict: bool = True, initial=None) -> OrderFamily:
+    """Steps 1-3 of Section 4 for every order in ``orders_u`` x ``orders_v`` (one camera).
 
-
-def _fit_family(world: np.ndarray, image: np.ndarray, orders_u, orders_v, *, pairs=None,
-                image_size=None, n_central: int | None = 21, basis: str = "tensor", scaling: str = "image",
-                dlt: str = "paper", max_condition: float = MAX_CONDITION, M_initial=None,
-                central=None, strict: bool = True) -> _CameraFamily:
-    """Steps 1-3 of Section 4 for every order in ``orders_u`` x ``orders_v``.
-
-    ``delta_u`` depends only on P and ``delta_v`` only on Q, so they are fitted
-    once per order; M is refitted once per ``(P, Q)`` pair.  With ``strict=False``
-    an order that cannot be fitted is recorded in ``failures`` instead of raising.
+    ``initial = (M_initial, central)`` replaces step 1 (used by the iterated
+    variant). With ``strict=False`` an order that cannot be fitted is recorded
+    in ``failures`` instead of raising.
     """
-    if image_size is not None:
-        image_size = as_image_size(image_size)
-    if M_initial is None:
-        n = effective_n_central(len(world), n_central)
+    world = as_points(world, "world", 3, min_count=MIN_DLT_POINTS)
+    image = as_points(image, "image", 2, min_count=MIN_DLT_POINTS)
+    check_same_length(world=world, image=image)
+    image_size = None if image_size is None else as_image_size(image_size)
+    if initial is None:
+        n = effective_n_central(len(world), options.n_central)
         central = central_points(image, n, _center_of(image_size, image), world)
-        M_initial = fit_dlt(world[central], image[central], method=dlt)
-    ideal = project(M_initial, world)
-    error = ideal - image  # eq. (6): delta = ideal - observed
-    sc = Scaling.make(scaling, image_size, image)
+        M_initial = fit_dlt(world[central], image[central], formulation=options.dlt)
+    else:
+        M_initial, central = initial
+    error = project(M_initial, world) - image  # eq. (6): delta = ideal - observed
+    sc = Scaling.make(options.scaling, image_size, image)
     failures: dict = {}
-    du, dv = {}, {}
-    for axis, orders, store in ((0, orders_u, du), (1, orders_v, dv)):
+    fitted = ({}, {})
+    for axis, orders in ((0, orders_u), (1, orders_v)):
         for order in orders:
             try:
-                store[order] = fit_axis_polynomial(image, error[:, axis], order, basis=basis, scaling=sc,
-                                                   max_condition=max_condition,
-                                                   name=f"delta_{'uv'[axis]}")
+                fitted[axis][order] = fit_axis_polynomial(image, error[:, axis], order, basis=options.basis,
+                                                          scaling=sc, max_condition=options.max_condition,
+                                                          name=f"delta_{'uv'[axis]}")
             except IllConditionedError as exc:
                 if strict:
                     raise
                 failures[("uv"[axis], order)] = str(exc)
-    Ms = {}
-    for P, Q in (pairs if pairs is not None else [(p, q) for p in orders_u for q in orders_v]):
-        if P in du and Q in dv:
-            corrected = image + np.column_stack([du[P](image), dv[Q](image)])
-            Ms[(P, Q)] = fit_dlt(world, corrected, method=dlt)
-    return _CameraFamily(M_initial, central, du, dv, Ms, failures)
+    du, dv = fitted
+    Ms = {(P, Q): fit_dlt(world, image + np.column_stack([du[P](image), dv[Q](image)]), formulation=options.dlt)
+          for P in orders_u for Q in orders_v if P in du and Q in dv}
+    return OrderFamily(M_initial, central, du, dv, Ms, failures)
 
 
-def fit_paper_camera(world, image, *, image_size=None, order_u: int = 3, order_v: int = 2,
-                     n_central: int | None = 21, basis: str = "tensor", scaling: str = "image",
-                     dlt: str = "paper", max_condition: float = MAX_CONDITION,
-                     iterations: int = 1, tol: float = 1e-10) -> PaperCamera:
+def fit_paper_camera(world, image, *, image_size=None, orders=(3, 2),
+                     options: PaperOptions = PaperOptions()) -> PaperCamera:
     """Calibrate one camera by the paper's method (Section 4, steps 1-3).
 
     Parameters
@@ -364,105 +477,39 @@ def fit_paper_camera(world, image, *, image_size=None, order_u: int = 3, order_v
     image_size : (int, int), optional
         Width and height; the central points are those nearest the image centre
         (the centre of the points' bounding box if not given).
-    order_u, order_v : int
-        P and Q of eq. (7). The paper's best: left 3/2, right 3/3.
-    n_central : int
-        Points nearest the centre used for the initial linear fit (21 in the
-        paper; see :func:`effective_n_central` for small sets).
-    basis : {"tensor", "total"}
-        Reading of eq. (7) (see the module docstring).
-    scaling : {"image", "bbox", "raw"}
-        Coordinates in which the powers are taken.
-    dlt : {"paper", "normalized"}
-        Formulation of the linear fits (eq. 5 with ``m34 = 1``, or Hartley's).
-    max_condition : float
-        Refuse design matrices with a larger condition number.
-    iterations : int
-        1 runs the paper's method. More repeats steps 1-3 with the refitted M in
-        place of the central-point fit, until M changes by less than ``tol``
-        (relative) or ``iterations`` is reached (a variant, not the paper's).
+    orders : (int, int)
+        ``(P, Q)`` of eq. (7). The paper's best: left (3, 2), right (3, 3).
+    options : PaperOptions
+        Basis, scaling, DLT formulation, central points, conditioning limit,
+        iterations.
 
     Returns
     -------
     PaperCamera
     """
-    world, image = _validate(world, image, "image")
-    if iterations < 1:
-        raise InputError(f"iterations: must be >= 1, got {iterations}")
-    fam = _fit_family(world, image, [order_u], [order_v], image_size=image_size, n_central=n_central,
-                      basis=basis, scaling=scaling, dlt=dlt, max_condition=max_condition)
+    P, Q = _order_pair(orders)
+    fam = fit_order_family(world, image, [P], [Q], image_size=image_size, options=options)
     done = 1
-    while done < iterations:
-        M_prev = fam.M[(order_u, order_v)]
-        fam = _fit_family(world, image, [order_u], [order_v], image_size=image_size, basis=basis,
-                          scaling=scaling, dlt=dlt, max_condition=max_condition,
-                          M_initial=M_prev, central=fam.central)
+    while done < options.iterations:
+        M_prev = fam.M[(P, Q)]
+        fam = fit_order_family(world, image, [P], [Q], image_size=image_size, options=options,
+                               initial=(M_prev, fam.central))
         done += 1
-        M_new = fam.M[(order_u, order_v)]
-        if _relative_change(M_prev, M_new) < tol:
+        if _relative_change(M_prev, fam.M[(P, Q)]) < 1e-10:
             break
-    return PaperCamera(fam.M[(order_u, order_v)], fam.M_initial, ErrorModel(fam.du[order_u], fam.dv[order_v]),
-                       fam.central, done)
+    return fam.camera(P, Q, done)
+
+
+def _order_pair(orders) -> tuple[int, int]:
+    try:
+        P, Q = (int(o) for o in orders)
+    except (TypeError, ValueError):
+        raise InputError(f"orders: expected a pair (P, Q) of non-negative integers, got {orders!r}") from None
+    if P < 0 or Q < 0 or (P, Q) != tuple(orders):
+        raise InputError(f"orders: expected a pair (P, Q) of non-negative integers, got {orders!r}")
+    return P, Q
 
 
 def _relative_change(A: np.ndarray, B: np.ndarray) -> float:
     A, B = normalize_projection(A), normalize_projection(B)
     return float(np.abs(A - B).max() / np.abs(B).max())
-
-
-def fit_paper_stereo(calibration, *, image_size=None, orders="cv", candidate_orders=(2, 3, 4),
-                     folds: int = 5, seed: int = 0, n_central: int | None | str = 21,
-                     candidate_n_central=(21, 50, 100, 200), basis: str = "tensor",
-                     scaling: str = "image", dlt: str = "paper", max_condition: float = MAX_CONDITION,
-                     iterations: int = 1):
-    """Calibrate both cameras by the paper's method, choosing the orders if asked.
-
-    Parameters
-    ----------
-    calibration : StereoPoints
-    orders : (P_L, Q_L, P_R, Q_R) or {"cv", "paper"}
-        Fixed orders, or ``"cv"`` to choose them by k-fold cross-validation over
-        the calibration points, or ``"paper"`` to choose them by the paper's rule
-        on the calibration points themselves (see :mod:`stereocal.sweep`).
-        Combinations that cannot be fitted (more coefficients than points) are
-        skipped with a warning when choosing automatically.
-    n_central : int, None or "cv"
-        Central points of step 1 (None: all points). ``"cv"`` chooses it among
-        ``candidate_n_central`` together with the orders, by cross-validation
-        (needs ``orders="cv"``); this is not in the paper (see notebook 07).
-
-    Returns
-    -------
-    left, right : PaperCamera
-    info : dict
-        ``orders``, ``n_central`` and, when chosen, ``selection`` and the rule used.
-    """
-    from .sweep import choose_orders, choose_orders_and_central
-
-    info: dict = {}
-    common = dict(image_size=image_size, basis=basis, scaling=scaling, dlt=dlt, max_condition=max_condition)
-    if n_central == "cv":
-        if orders != "cv":
-            raise InputError("n_central: 'cv' chooses it together with the orders; use orders='cv'")
-        n_central, chosen, how = choose_orders_and_central(
-            calibration, candidate_n_central=candidate_n_central, candidate_orders=candidate_orders,
-            folds=folds, seed=seed, **common)
-        info["selection"] = how
-    elif isinstance(orders, str):
-        chosen, how = choose_orders(calibration, rule=orders, candidate_orders=candidate_orders, folds=folds,
-                                    seed=seed, n_central=n_central, **common)
-        info["selection"] = how
-    else:
-        try:
-            chosen = tuple(int(o) for o in orders)
-        except (TypeError, ValueError):
-            raise InputError(f"orders: expected (P_L, Q_L, P_R, Q_R), 'cv' or 'paper', got {orders!r}") from None
-        if len(chosen) != 4:
-            raise InputError(f"orders: expected four orders (P_L, Q_L, P_R, Q_R), got {orders!r}")
-    PL, QL, PR, QR = chosen
-    opts = dict(n_central=n_central, iterations=iterations, **common)
-    left = fit_paper_camera(calibration.world, calibration.left, order_u=PL, order_v=QL, **opts)
-    right = fit_paper_camera(calibration.world, calibration.right, order_u=PR, order_v=QR, **opts)
-    info["orders"] = {"left": {"P": PL, "Q": QL}, "right": {"P": PR, "Q": QR}}
-    info["n_central"] = {"requested": n_central, "left": int(len(left.central)), "right": int(len(right.central))}
-    return left, right, info

@@ -1,18 +1,70 @@
-"""Held-out evaluation of calibration methods: test sets and cross-validation."""
+"""Error statistics, fold splitting and held-out evaluation of calibrations.
+
+A calibration is judged on points it did not use: by k-fold cross-validation
+(each fold's points reconstructed by a calibration fitted on the other folds)
+or on a separate test set. With two or more cameras the error of a point is its
+3-D reconstruction error (world units); with one camera it is the reprojection
+residual in pixels (:func:`reprojection_residuals`).
+"""
 
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from .errors import StereocalError
-from .methods import fit_method
-from .points import StereoPoints
-from .sweep import error_statistics, kfold_indices
+from .camera import project
+from .errors import ConvergenceError, InputError, StereocalError
 
-__all__ = ["held_out_errors", "held_out_statistics", "summary_statistics", "default_folds",
-           "test_set_statistics", "decomposition_table", "rotation_angle_deg"]
+__all__ = ["error_statistics", "distance_statistics", "kfold_indices", "default_folds", "reprojection_residuals",
+           "residual_space", "point_errors", "HeldOut", "held_out_errors", "test_set_errors", "outlier_threshold",
+           "paired_bootstrap", "decomposition_table", "rotation_angle_deg", "FIT_FAILURES"]
+
+#: What a calibration that cannot be fitted raises (numerical failures included).
+FIT_FAILURES = (StereocalError, np.linalg.LinAlgError)
+
+
+def distance_statistics(d) -> dict:
+    """Mean, median, RMS and max of error magnitudes, ignoring NaN; ``n`` counts the finite ones."""
+    d = np.asarray(d, dtype=float)
+    d = d[np.isfinite(d)]
+    if not d.size:
+        return {"mean": np.nan, "median": np.nan, "rms": np.nan, "max": np.nan, "n": 0}
+    return {"mean": float(d.mean()), "median": float(np.median(d)), "rms": float(np.sqrt((d**2).mean())),
+            "max": float(d.max()), "n": int(d.size)}
+
+
+def error_statistics(estimated, truth) -> dict:
+    """Signed per-axis and distance statistics of estimated minus true coordinates.
+
+    For 3-D points (axes X, Y, Z) or pixels (axes u, v): ``mean_<a>``,
+    ``var_<a>`` (population variance), ``rms_<a>`` per axis, then ``mean_dist``,
+    ``median_dist``, ``rms_dist``, ``max_dist`` of the distances and ``mean_abs``
+    (mean absolute per-axis error). Rows with NaN (points that could not be
+    reconstructed) are left out.
+    """
+    e = np.asarray(estimated, dtype=float) - np.asarray(truth, dtype=float)
+    e = e[np.isfinite(e).all(axis=1)]
+    axes = "XYZ" if e.shape[1] == 3 else "uv"
+    out = {}
+    for j, a in enumerate(axes):
+        out[f"mean_{a}"] = float(e[:, j].mean())
+        out[f"var_{a}"] = float(e[:, j].var())
+        out[f"rms_{a}"] = float(np.sqrt((e[:, j] ** 2).mean()))
+    stats = distance_statistics(np.linalg.norm(e, axis=1))
+    out.update({f"{k}_dist": stats[k] for k in ("mean", "median", "rms", "max")})
+    out["mean_abs"] = float(np.abs(e).mean())
+    return out
+
+
+def kfold_indices(n: int, folds: int, seed: int) -> list[np.ndarray]:
+    """Shuffled k-fold split of ``range(n)`` from an explicit seed."""
+    if not 2 <= folds <= n:
+        raise InputError(f"folds: need 2 <= folds <= number of points ({n}), got {folds}")
+    perm = np.random.default_rng(seed).permutation(n)
+    return [np.sort(f) for f in np.array_split(perm, folds)]
 
 
 def default_folds(n_points: int, *, loo_limit: int = 100) -> int:
@@ -20,48 +72,153 @@ def default_folds(n_points: int, *, loo_limit: int = 100) -> int:
     return n_points if n_points <= loo_limit else 10
 
 
-def held_out_errors(name: str, points: StereoPoints, *, image_size, folds: int | None = None,
-                    seed: int = 0, truth=None, quiet: bool = True, **options) -> np.ndarray:
-    """Signed 3-D errors of every point, each reconstructed by calibrations that did not use it.
+def residual_space(model) -> str:
+    """Where :func:`reprojection_residuals` measures: ``"image"`` or ``"corrected image"``."""
+    return "image" if hasattr(model, "project") else "corrected image"
 
-    ``folds = len(points)`` is leave-one-out; the default is :func:`default_folds`.
-    Any order selection inside the method (``orders="cv"``) runs on the training
-    points of each fold only (nested cross-validation), so no held-out point
-    influences its own reconstruction.
+
+def reprojection_residuals(model, world, pixels) -> np.ndarray:
+    """Observed minus predicted pixels of one camera, shape ``(N, 2)``.
+
+    A model with a forward lens model (``project(world)``: the linear model,
+    Tsai, OpenCV, a true camera) is compared in the observed image. The paper's
+    method has only the inverse map (observed to ideal pixels), so its residual
+    is taken in the corrected image, ``correct(u_observed) - M X``; its
+    correction changes lengths by a few percent at most, so the two are
+    comparable (:func:`residual_space` says which one a model uses).
+    """
+    if hasattr(model, "project"):
+        return np.asarray(pixels, dtype=float) - model.project(world)
+    return model.correct(pixels) - project(model.M, world)
+
+
+def point_errors(model, points) -> np.ndarray:
+    """Each point's error under a fitted model: 3-D (``(N, 3)``, world units) with two or
+    more cameras, NaN where fewer than two cameras see the point; the reprojection
+    residual (``(N, 2)``, px) with one."""
+    if points.n_cameras == 1:
+        return reprojection_residuals(model.cameras[0], points.world, points.pixels[0])
+    return model.reconstruct_points(points) - points.world
+
+
+@dataclass(frozen=True, eq=False)
+class HeldOut:
+    """Held-out errors of one method on a point set.
+
+    Attributes
+    ----------
+    errors : ndarray, shape (N, 3) or (N, 2)
+        Each point's error (:func:`point_errors`) from a calibration that did not
+        use it; NaN for points in folds that could not be fitted, or that fewer
+        than two cameras see.
+    scheme : str
+        ``"leave-one-out"``, ``"<k>-fold"`` or ``"test set"``.
+    folds : int
+    failed : tuple of str
+        One message per fold that could not be fitted.
+    """
+
+    errors: np.ndarray
+    scheme: str
+    folds: int
+    failed: tuple = ()
+
+    @property
+    def distances(self) -> np.ndarray:
+        return np.linalg.norm(self.errors, axis=1)
+
+    def statistics(self) -> dict:
+        """:func:`distance_statistics` of the distances, with the scheme and the failed folds."""
+        return {**distance_statistics(self.distances), "scheme": self.scheme, "folds": self.folds,
+                "failed_folds": len(self.failed)}
+
+
+def held_out_errors(fit: Callable, points, *, folds: int | None = None, seed: int = 0,
+                    quiet: bool = True, progress: Callable | None = None) -> HeldOut:
+    """Every point's error from a calibration fitted on the other folds.
+
+    Parameters
+    ----------
+    fit : callable
+        ``fit(training_points) -> model`` (a fitted rig: ``reconstruct_points``
+        and ``cameras``), e.g. :func:`stereocal.methods.method_fitter`. Any
+        choice the method makes on its own (orders by cross-validation) runs on
+        the training points of each fold only (nested cross-validation), so no
+        held-out point influences its own error.
+    points : MultiViewPoints
+    folds : int, optional
+        ``len(points)`` is leave-one-out; default :func:`default_folds`.
+    seed : int
+        Seed of the fold assignment.
+    progress : callable, optional
+        Called after each fold.
+
+    A fold that cannot be fitted is recorded in ``failed`` and its points get
+    NaN errors; the others still count.
     """
     n = len(points)
     folds = default_folds(n) if folds is None else folds
-    errors = np.empty((n, 3))
+    dim = 2 if points.n_cameras == 1 else 3
+    errors = np.full((n, dim), np.nan)
+    failed = []
     with warnings.catch_warnings():
         if quiet:
             warnings.simplefilter("ignore")
         for held in kfold_indices(n, folds, seed):
             train = np.setdiff1d(np.arange(n), held)
             try:
-                model = fit_method(name, points.subset(train), image_size=image_size, truth=truth, **options)
-            except StereocalError as exc:
-                raise type(exc)(f"{name}: the held-out evaluation ({folds} folds) calibrates on "
-                                f"{len(train)} of the {n} points, and that fails: {exc}") from None
-            test = points.subset(held)
-            errors[held] = model.reconstruct_points(test) - test.world
-    return errors
+                errors[held] = point_errors(fit(points.subset(train)), points.subset(held))
+            except FIT_FAILURES as exc:
+                failed.append(f"calibrating on {len(train)} of the {n} points: {exc}")
+            if progress is not None:
+                progress()
+    scheme = "leave-one-out" if folds == n else f"{folds}-fold"
+    return HeldOut(errors, scheme, folds, tuple(failed))
 
 
-def summary_statistics(errors: np.ndarray) -> dict:
-    """Mean, median, RMS and max of the 3-D error distances (world units)."""
-    d = np.linalg.norm(errors, axis=1)
-    return {"mean": float(d.mean()), "median": float(np.median(d)),
-            "rms": float(np.sqrt((d**2).mean())), "max": float(d.max())}
+def test_set_errors(model, test) -> HeldOut:
+    """The errors of a separate test set under a model fitted on other points."""
+    try:
+        errors = point_errors(model, test)
+    except ConvergenceError as exc:
+        raise ConvergenceError(f"test set: {exc}") from None
+    return HeldOut(errors, "test set", 1)
 
 
-def held_out_statistics(name: str, points: StereoPoints, **kwargs) -> dict:
-    """:func:`summary_statistics` of :func:`held_out_errors`."""
-    return summary_statistics(held_out_errors(name, points, **kwargs))
+def outlier_threshold(d, *, k: float = 5.0) -> float:
+    """A robust outlier threshold for error magnitudes: median + ``k`` x 1.4826 MAD.
+
+    1.4826 MAD estimates the standard deviation of normally distributed values;
+    with ``k = 5`` a point is flagged only when its error is far outside the
+    bulk, whatever the unit.
+    """
+    d = np.asarray(d, dtype=float)
+    d = d[np.isfinite(d)]
+    med = float(np.median(d))
+    return med + k * 1.4826 * float(np.median(np.abs(d - med)))
 
 
-def test_set_statistics(model, test: StereoPoints) -> dict:
-    """:func:`~stereocal.sweep.error_statistics` of a fitted model on a test set."""
-    return error_statistics(model.reconstruct_points(test), test.world)
+def paired_bootstrap(a, b, *, n_boot: int = 2000, seed: int = 0, stat: str = "rms") -> dict:
+    """Ratio of an error statistic of ``a`` to that of ``b`` on the same points, with a 95 % interval.
+
+    ``a`` and ``b`` are the error magnitudes of two methods on the same points
+    (NaN where either has none). Points are resampled with replacement, the
+    same points for both methods (a paired bootstrap); the interval is the 2.5
+    and 97.5 percentiles of the resampled ratios. ``ratio < 1``: ``a`` is better.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    a, b = a[ok], b[ok]
+    if len(a) < 2:
+        raise InputError("a/b: a bootstrap needs at least two points with both errors")
+
+    def value(x, axis=-1):
+        return np.sqrt((x**2).mean(axis=axis)) if stat == "rms" else x.mean(axis=axis)
+
+    idx = np.random.default_rng(seed).integers(0, len(a), size=(n_boot, len(a)))
+    ratios = value(a[idx]) / value(b[idx])
+    lo, hi = np.percentile(ratios, [2.5, 97.5])
+    return {"ratio": float(value(a) / value(b)), "low": float(lo), "high": float(hi), "n": int(len(a))}
 
 
 def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:

@@ -16,7 +16,7 @@ import pandas as pd
 
 from .methods import fit_method
 from .scene import Scenario, SyntheticStereo, cube_points, generate, observe_points, visible_mask
-from .sweep import error_statistics
+from .evaluation import error_statistics
 
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "PAPER_FIG4", "fig4_summary",
@@ -46,7 +46,7 @@ def evaluate_methods(data: SyntheticStereo, methods=DEFAULT_METHODS, *, on: str 
                      quiet: bool = True) -> pd.DataFrame:
     """Fit each method on ``data.calibration`` and reconstruct ``data.<on>``.
 
-    Returns one row per method with :func:`~stereocal.sweep.error_statistics`
+    Returns one row per method with :func:`~stereocal.evaluation.error_statistics`
     (mm) and, for the paper's method, the orders used.
     """
     points = getattr(data, on)
@@ -58,10 +58,8 @@ def evaluate_methods(data: SyntheticStereo, methods=DEFAULT_METHODS, *, on: str 
             model = fit_method(name, data.calibration, image_size=data.scenario.image_size,
                                truth=(data.left, data.right), **options)
             row = {"method": label, **error_statistics(model.reconstruct_points(points), points.world)}
-            orders = model.info.get("orders")
-            if orders:
-                row["orders"] = (f"{orders['left']['P']}/{orders['left']['Q']}, "
-                                 f"{orders['right']['P']}/{orders['right']['Q']}")
+            if model.orders is not None:
+                row["orders"] = model.orders_text()
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -110,7 +108,7 @@ def summarise_scan(table: pd.DataFrame, stat: str = "mean_dist") -> pd.DataFrame
 
 
 def fit_methods(data: SyntheticStereo, methods=DEFAULT_METHODS, *, quiet: bool = True) -> dict:
-    """Fit each method on ``data.calibration``; returns ``label -> StereoModel``."""
+    """Fit each method on ``data.calibration``; returns ``label -> RigModel``."""
     out = {}
     with warnings.catch_warnings():
         if quiet:
@@ -284,7 +282,7 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
                    **fit_opts) -> pd.DataFrame:
     """How optimistic is the error of the points the orders were chosen on?
 
-    For each seed and each rule (``"paper"``: the paper's rule, on the
+    For each seed and each rule (``"in-sample"``: the paper's rule, on the
     calibration points; ``"cv"``: 5-fold cross-validation), the orders are
     chosen and the rule's own estimate of their RMS 3-D error (mm) is recorded.
     The same orders are then judged on fresh points: ``fresh`` is the same
@@ -293,6 +291,7 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
     the estimate; ``best fresh`` is the best any combination does on the fresh
     points (what a perfect rule would pick).
     """
+    from .correction import PaperOptions
     from .sweep import ORDER_COLUMNS, cross_validate_orders, select_orders, sweep_orders
 
     rows = []
@@ -302,9 +301,9 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
             data = generate(replace(base, seed=int(seed)))
             again = generate(replace(base, seed=int(seed) + fresh_seed_offset)).calibration
             size = data.scenario.image_size
-            opts = dict(candidate_orders=candidate_orders, image_size=size, **fit_opts)
+            opts = dict(candidate_orders=candidate_orders, image_size=size, options=PaperOptions(**fit_opts))
             fresh = sweep_orders(data.calibration, again, **opts).set_index(ORDER_COLUMNS)["rms_dist"]
-            tables = {"paper": sweep_orders(data.calibration, **opts),
+            tables = {"in-sample": sweep_orders(data.calibration, **opts),
                       "cv": cross_validate_orders(data.calibration, folds=folds, seed=int(seed), **opts)}
             for rule, table in tables.items():
                 orders = select_orders(table)

@@ -15,52 +15,66 @@ import numpy as np
 
 from .camera import Camera
 from .errors import DataFileError
-from .points import StereoPoints
+from .points import MultiViewPoints
 
-__all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv",
+__all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
+           "read_observations_csv", "write_columns_csv",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 
 
-def read_table_csv(path, required: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Read a numeric CSV with a header row; return the required columns by name.
+def _read_rows(path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """Header and non-empty data rows ``(row number as an editor shows it, fields)`` of a CSV.
 
-    Extra columns are ignored. Raises :class:`DataFileError` when the file is
-    missing or unreadable, the header lacks a required column, a row has the
-    wrong number of fields, or a required field is not a finite number.
+    A UTF-8 byte-order mark (spreadsheets write one) is accepted.
     """
     path = Path(path)
     try:
-        with path.open(newline="", encoding="utf-8") as f:
+        with path.open(newline="", encoding="utf-8-sig") as f:
             rows = list(csv.reader(f))
     except FileNotFoundError:
         raise DataFileError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise DataFileError(f"{path}: is a folder, not a CSV file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise DataFileError(f"{path}: cannot be read ({exc.__class__.__name__}: {exc})") from None
     except csv.Error as exc:
         raise DataFileError(f"{path}: not a valid CSV file ({exc})") from None
-    rows = [r for r in rows if any(cell.strip() for cell in r)]
-    if not rows:
-        raise DataFileError(f"{path}: the file is empty; expected a header row {','.join(required)}")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in required if c not in header]
-    if missing:
-        if all(_is_number(h) for h in header):
-            raise DataFileError(f"{path}: the first row is numbers, not a header; expected the header "
-                                f"{','.join(required)}")
-        raise DataFileError(f"{path}: header lacks column(s) {', '.join(missing)}; found {','.join(header)}")
+    numbered = [(i, r) for i, r in enumerate(rows, start=1) if any(cell.strip() for cell in r)]
+    if not numbered:
+        raise DataFileError(f"{path}: the file is empty; expected a header row")
+    header = [h.strip() for h in numbered[0][1]]
+    if all(_is_number(h) for h in header):
+        raise DataFileError(f"{path}: the first row is numbers, not a header; expected a header row such as "
+                            "X,Y,Z,uL,vL,uR,vR")
     if len(set(header)) != len(header):
         raise DataFileError(f"{path}: header has duplicated column names: {','.join(header)}")
-    index = {c: header.index(c) for c in required}
-    data = np.empty((len(rows) - 1, len(required)))
-    if len(rows) == 1:
+    if len(numbered) == 1:
         raise DataFileError(f"{path}: has a header but no data rows")
-    for i, row in enumerate(rows[1:], start=2):  # row numbers as a text editor shows them
+    for i, row in numbered[1:]:
         if len(row) != len(header):
             raise DataFileError(f"{path}: row {i} has {len(row)} fields, the header has {len(header)}")
+    return header, numbered[1:]
+
+
+def read_table_csv(path, required: tuple[str, ...], *, allow_empty: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """Read a numeric CSV with a header row; return the required columns by name.
+
+    Extra columns are ignored. Raises :class:`DataFileError` when the file is
+    missing or unreadable, the header lacks a required column, a row has the
+    wrong number of fields, or a required field is not a finite number (an
+    empty field of a column in ``allow_empty`` gives NaN).
+    """
+    header, rows = _read_rows(path)
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise DataFileError(f"{path}: header lacks column(s) {', '.join(missing)}; found {','.join(header)}")
+    index = {c: header.index(c) for c in required}
+    data = np.empty((len(rows), len(required)))
+    for n, (i, row) in enumerate(rows):
         for j, c in enumerate(required):
-            data[i - 2, j] = parse_number(row[index[c]], path, i, c)
+            data[n, j] = parse_number(row[index[c]], path, i, c, allow_empty=c in allow_empty)
     return {c: data[:, j] for j, c in enumerate(required)}
 
 
@@ -89,36 +103,103 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_points_csv(path) -> StereoPoints:
-    """Read a stereo point set with columns ``X,Y,Z,uL,vL,uR,vR`` (header required)."""
-    cols = read_table_csv(path, POINT_COLUMNS)
-    return StereoPoints(
-        np.column_stack([cols["X"], cols["Y"], cols["Z"]]),
-        np.column_stack([cols["uL"], cols["vL"]]),
-        np.column_stack([cols["uR"], cols["vR"]]),
-    )
+def camera_names(header, path="CSV") -> tuple[str, ...]:
+    """The cameras of a header: ``u1,v1,...,uN,vN``, or ``uL,vL,uR,vR``, or ``u,v``.
+
+    Returns the column suffixes (``("1", ..., "N")``, ``("L", "R")`` or ``("",)``).
+    """
+    header = set(header)
+    found = []
+    if "u1" in header or "v1" in header:
+        n = 1
+        while f"u{n}" in header or f"v{n}" in header:
+            n += 1
+        found.append(tuple(str(k) for k in range(1, n)))
+    if header & {"uL", "vL", "uR", "vR"}:
+        found.append(("L", "R"))
+    if header & {"u", "v"}:
+        found.append(("",))
+    if not found:
+        raise DataFileError(f"{path}: no pixel columns; expected u1,v1,...,uN,vN (or uL,vL,uR,vR for two "
+                            f"cameras, u,v for one); found {','.join(sorted(header))}")
+    if len(found) > 1:
+        raise DataFileError(f"{path}: ambiguous pixel columns: use one naming, u1,v1,...,uN,vN or "
+                            "uL,vL,uR,vR or u,v")
+    missing = [f"{a}{n}" for n in found[0] for a in "uv" if f"{a}{n}" not in header]
+    if missing:
+        raise DataFileError(f"{path}: header lacks column(s) {', '.join(missing)}")
+    return found[0]
 
 
-def write_points_csv(path, points: StereoPoints, extra: dict[str, np.ndarray] | None = None,
+def _pixel_columns(names) -> tuple[str, ...]:
+    return tuple(f"{a}{n}" for n in names for a in "uv")
+
+
+def read_points_csv(path) -> MultiViewPoints:
+    """Read a calibration point set: ``X,Y,Z`` and one ``u,v`` pair per camera (:func:`camera_names`).
+
+    A pixel pair left empty (both fields) means the camera does not see that
+    point; an empty world coordinate, or half a pixel pair, is an error naming
+    the row.
+    """
+    header, rows = _read_rows(path)
+    names = camera_names(header, path)
+    pixel_columns = _pixel_columns(names)
+    cols = read_table_csv(path, ("X", "Y", "Z") + pixel_columns, allow_empty=pixel_columns)
+    world = np.column_stack([cols["X"], cols["Y"], cols["Z"]])
+    pixels = [np.column_stack([cols[f"u{n}"], cols[f"v{n}"]]) for n in names]
+    _check_pairs(path, pixels, names, [i for i, _ in rows])
+    return MultiViewPoints(world, *pixels, names=names)
+
+
+def _check_pairs(path, pixels, names, row_numbers) -> None:
+    for uv, n in zip(pixels, names):
+        half = np.isnan(uv).any(axis=1) & ~np.isnan(uv).all(axis=1)
+        if half.any():
+            raise DataFileError(f"{path}: row {row_numbers[int(np.flatnonzero(half)[0])]}: u{n}, v{n}: one pixel "
+                                "coordinate is empty and the other is not")
+
+
+def read_observations_csv(path, names) -> tuple[list[np.ndarray], dict[str, list[str]]]:
+    """Pixels ``u<name>, v<name>`` of the cameras ``names`` (empty pair: not seen) and every other
+    column as text, to carry through (e.g. a point id)."""
+    header, rows = _read_rows(path)
+    pixel_columns = _pixel_columns(names)
+    cols = read_table_csv(path, pixel_columns, allow_empty=pixel_columns)
+    pixels = [np.column_stack([cols[f"u{n}"], cols[f"v{n}"]]) for n in names]
+    _check_pairs(path, pixels, names, [i for i, _ in rows])
+    others = {h: [row[j] for _, row in rows] for j, h in enumerate(header) if h not in pixel_columns}
+    return pixels, others
+
+
+def write_points_csv(path, points: MultiViewPoints, extra: dict[str, np.ndarray] | None = None,
                      *, decimals: int = 6) -> None:
-    """Write a point set as CSV, optionally with extra named columns.
+    """Write a point set as CSV (empty fields where a camera does not see a point), optionally
+    with extra named columns.
 
     Values are written with a fixed number of decimals so that regenerating the
     file on another machine gives the same bytes.
     """
-    columns = dict(zip(POINT_COLUMNS, points.as_array().T))
+    columns = dict(zip(points.columns(), points.as_array().T))
     for name, values in (extra or {}).items():
         columns[name] = np.asarray(values, dtype=float)
+    write_columns_csv(path, columns, decimals=decimals)
+
+
+def write_columns_csv(path, columns: dict, *, decimals: int = 6) -> None:
+    """Write named columns as CSV: floats with fixed decimals (NaN as an empty field), text as is."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(columns.keys())
         for row in zip(*columns.values()):
-            w.writerow([_fmt(v, decimals) for v in row])
+            w.writerow([v if isinstance(v, str) else _fmt(v, decimals) for v in row])
 
 
 def _fmt(value: float, decimals: int) -> str:
+    if not math.isfinite(value):
+        return ""
     text = f"{value:.{decimals}f}"
     return "0." + "0" * decimals if text.lstrip("-").strip("0.") == "" else text
 

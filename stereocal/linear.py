@@ -2,7 +2,7 @@
 
 Two formulations of eq. (5) are offered:
 
-``"paper"``
+``"m34"``
     The paper's: fix ``m34 = 1`` and solve the 2N x 11 system by least squares.
 ``"normalized"``
     Hartley's normalised homogeneous DLT (Hartley & Zisserman, 2nd ed., Sec. 4.4
@@ -22,14 +22,16 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .errors import DegenerateConfigurationError, IllConditionedError
+from .errors import DegenerateConfigurationError, IllConditionedError, InputError
 from .validation import (as_matrix, as_points, check_duplicates, check_image_spread,
                          check_not_coplanar, check_same_length)
 
-__all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition", "decompose_projection",
-           "normalize_projection", "MIN_DLT_POINTS"]
+__all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition",
+           "decompose_projection", "normalize_projection", "skew_angle_deg", "left_handed", "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
 
 MIN_DLT_POINTS = 6
+#: ``"normalized"``: Hartley's normalised homogeneous DLT; ``"m34"``: the paper's eq. (5) with ``m34 = 1``.
+DLT_FORMULATIONS = ("normalized", "m34")
 #: Condition number of the normalised DLT system above which the fit is refused.
 MAX_DLT_CONDITION = 1e10
 #: The paper's m34 = 1 is refused when the world origin's depth is below this
@@ -66,14 +68,21 @@ def _similarity(points: np.ndarray) -> np.ndarray:
     return T
 
 
-def dlt_conditioning(world: np.ndarray, image: np.ndarray) -> float:
+def dlt_conditioning(world: np.ndarray, image: np.ndarray, *, normalize_like=None) -> float:
     """Inverse condition of the normalised DLT: ``sigma_11 / sigma_1`` of its 2N x 12 system.
 
     Zero for a critical configuration (coplanar points, a plane plus a line...),
     where M is not determined; the larger, the better M is determined. The
     smallest singular value (``sigma_12``) is the fit residual and is excluded.
+
+    ``normalize_like = (world_ref, image_ref)`` takes Hartley's normalisation
+    from a reference set (typically all the calibration points) instead of
+    from these points: the conditioning is then judged at the scale of the
+    reference, so that a tiny cluster of points (however well spread at its own
+    scale) comes out ill-conditioned.
     """
-    Tw, Ti = _similarity(world), _similarity(image)
+    ref_world, ref_image = (world, image) if normalize_like is None else normalize_like
+    Tw, Ti = _similarity(ref_world), _similarity(ref_image)
     A = dlt_design_matrix(world @ Tw[:3, :3].T + Tw[:3, 3], image @ Ti[:2, :2].T + Ti[:2, 2])
     s = np.linalg.svd(A, compute_uv=False)
     return float(s[-2] / s[0])
@@ -82,7 +91,7 @@ def dlt_conditioning(world: np.ndarray, image: np.ndarray) -> float:
 def dlt_condition_numbers(world, image) -> dict:
     """Condition numbers of the two formulations of eq. (5) for these points.
 
-    ``"paper"``: the 2N x 11 least-squares matrix in raw units (world mm, pixels);
+    ``"m34"``: the paper's 2N x 11 least-squares matrix in raw units (world mm, pixels);
     ``"normalized"``: Hartley's normalised 2N x 12 system, ``sigma_1 / sigma_11``
     (the 12th singular value is the residual, not a direction of the solution).
     """
@@ -90,7 +99,7 @@ def dlt_condition_numbers(world, image) -> dict:
     image = as_points(image, "image", 2, min_count=MIN_DLT_POINTS)
     check_same_length(world=world, image=image)
     raw = np.linalg.cond(dlt_design_matrix(world, image)[:, :11])
-    return {"paper": float(raw), "normalized": float(1.0 / dlt_conditioning(world, image))}
+    return {"m34": float(raw), "normalized": float(1.0 / dlt_conditioning(world, image))}
 
 
 def _orient(M: np.ndarray, world: np.ndarray) -> np.ndarray:
@@ -99,7 +108,7 @@ def _orient(M: np.ndarray, world: np.ndarray) -> np.ndarray:
     return -M if np.sum(np.sign(depth)) < 0 else M
 
 
-def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
+def fit_dlt(world, image, *, formulation: str = "normalized") -> np.ndarray:
     """Fit the linear projection matrix M of eq. (4) from 3-D/2-D correspondences.
 
     Parameters
@@ -108,9 +117,9 @@ def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
         World coordinates of the calibration points, not coplanar, N >= 6.
     image : array_like, shape (N, 2)
         Their pixel coordinates ``(u, v)``.
-    method : {"normalized", "paper"}
-        ``"paper"`` solves eq. (5) with ``m34 = 1`` by linear least squares;
-        ``"normalized"`` is Hartley's normalised homogeneous DLT.
+    formulation : {"normalized", "m34"}
+        ``"m34"`` solves eq. (5) with ``m34 = 1`` by linear least squares (the
+        paper's); ``"normalized"`` is Hartley's normalised homogeneous DLT.
 
     Returns
     -------
@@ -129,6 +138,8 @@ def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
     ----------
     Guo, Jiang & Wu (2008), eq. (5); Hartley & Zisserman (2004), Sec. 4.4, 7.1.
     """
+    if formulation not in DLT_FORMULATIONS:
+        raise InputError(f"formulation: expected one of {DLT_FORMULATIONS}, got {formulation!r}")
     world = as_points(world, "world", 3, min_count=MIN_DLT_POINTS)
     image = as_points(image, "image", 2, min_count=MIN_DLT_POINTS)
     check_same_length(world=world, image=image)
@@ -151,9 +162,9 @@ def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
     M_normalized = np.linalg.inv(Ti) @ vt[-1].reshape(3, 4) @ Tw
     M_normalized = M_normalized / np.linalg.norm(M_normalized[2, :3])
 
-    if method == "normalized":
+    if formulation == "normalized":
         M = M_normalized
-    elif method == "paper":
+    else:
         # Fixing m34 = 1 presumes that the world origin is well in front of (or
         # behind) the camera: m34 is its depth. Near the camera's focal plane the
         # constraint is ill-posed and the least squares silently fails.
@@ -162,13 +173,25 @@ def fit_dlt(world, image, *, method: str = "normalized") -> np.ndarray:
             raise IllConditionedError(
                 f"world: the world origin lies near the camera's focal plane (its depth "
                 f"{M_normalized[2, 3]:.3g} against a median point depth of {np.median(np.abs(depth)):.3g}); "
-                "fixing m34 = 1 (eq. 5) is ill-posed: move the world origin or use method='normalized'")
+                "fixing m34 = 1 (eq. 5) is ill-posed: move the world origin or use formulation='normalized'")
         A = dlt_design_matrix(world, image)
-        K, *_ = np.linalg.lstsq(A[:, :11], -A[:, 11], rcond=None)
-        M = np.append(K, 1.0).reshape(3, 4)
-    else:
-        raise ValueError(f"method: expected 'normalized' or 'paper', got {method!r}")
+        m, *_ = np.linalg.lstsq(A[:, :11], -A[:, 11], rcond=None)
+        m = np.append(m, 1.0)  # the 11 unknowns of eq. (5) and m34 = 1
+        M = m.reshape(3, 4)
     return _orient(M, world)
+
+
+def left_handed(world, image) -> bool:
+    """True if the world frame is left-handed relative to the image.
+
+    For a camera with positive focal lengths (u to the right, v down, the
+    scene in front), ``M = K [R | t]`` with ``det K > 0`` and ``det R = +1``,
+    so the left 3x3 block of the normalised DLT, signed to put the points in
+    front, has a positive determinant. A negative one means no proper rotation
+    maps these world axes to the camera's: the world frame is a mirror image.
+    """
+    M = fit_dlt(world, image)
+    return bool(np.linalg.det(M[:, :3]) < 0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -270,4 +293,18 @@ def decompose_projection(M, *, method: str = "closed_form") -> Decomposition:
         K = K / scale
         t = np.linalg.solve(K, Ms[:, 3] / scale)
         return Decomposition(K=K, R=R, t=t, scale=sign * scale)
-    raise ValueError(f"method: expected 'closed_form' or 'rq', got {method!r}")
+    raise InputError(f"method: expected 'closed_form' or 'rq', got {method!r}")
+
+
+def skew_angle_deg(K) -> float:
+    """How far the pixel axes of ``K`` are from perpendicular, in degrees: ``atan(K[0, 1] / K[0, 0])``.
+
+    With ``K = [[a, -a cot(theta), u0], [0, b / sin(theta), v0], [0, 0, 1]]``
+    (Hartley & Zisserman eq. 6.10), the axes meet at ``theta = 90 deg + atan(s / a)``.
+    A DLT fitted to a real camera has a clear skew where the sensor is tilted
+    (a Scheimpflug adapter) or the camera looks through a window: the pinhole
+    camera with perpendicular axes that every lens model assumes cannot
+    represent that.
+    """
+    K = as_matrix(K, "K", (3, 3))
+    return float(np.degrees(np.arctan2(K[0, 1], K[0, 0])))

@@ -4,38 +4,49 @@ A *camera model* is anything with a 3x4 projection matrix ``M`` and a method
 ``correct(pixels)`` that maps observed pixels to the ideal pinhole pixels of that
 ``M`` (identity for the linear model, the polynomial of eq. 7 for the paper's
 method, lens undistortion for Tsai, OpenCV and the true cameras), plus
-``to_dict()`` for JSON. A :class:`StereoModel` pairs two of them and reconstructs
-3-D points by correcting both images and triangulating (eq. 9).
+``to_dict()`` for JSON; models with a forward lens model also have
+``project(world)``. A :class:`RigModel` holds one per camera and reconstructs
+3-D points by correcting every image and triangulating (eq. 9).
 
 Methods are fitted by name with :func:`fit_method`:
 
-=============  ================================================================
-``linear``     DLT on all calibration points (eq. 5), no correction
-``paper``      the paper's polynomial correction (Section 4), see :mod:`.correction`
-``improved``   the same, with central points and orders (up to 6) chosen by cross-validation
-``tsai``       Tsai's two-step calibration with kappa1, see :mod:`.baselines`
-``tsai_full``  the same followed by a full refinement of all parameters
-``opencv``     ``cv2.calibrateCamera``, full Brown-Conrady model
-``opencv_k1``  ``cv2.calibrateCamera`` with k1 only (a Tsai-like reference)
-``oracle``     the true cameras (synthetic data only): the noise floor
-=============  ================================================================
+=================  ============================================================
+``linear``         DLT on all calibration points (eq. 5), no correction
+``paper``          the paper's polynomial correction (Section 4), see :mod:`.correction`
+``improved``       the same, with central points and orders (up to 6) chosen by cross-validation
+``tsai``           Tsai's two-step calibration with kappa1, see :mod:`.baselines`
+``tsai_full``      the same followed by a full refinement (principal point included)
+``opencv``         ``cv2.calibrateCamera``, full Brown-Conrady model
+``opencv_k1``      ``cv2.calibrateCamera`` with k1 only (a Tsai-like reference)
+``opencv_tilted``  ``cv2.calibrateCamera`` with the tilted-sensor model
+``oracle``         the true cameras (synthetic data only): the noise floor
+=================  ============================================================
+
+Each camera is calibrated on the points it sees. Methods that need a proper
+rotation (Tsai, OpenCV) cannot represent a world frame that is left-handed
+relative to the image; for them such a frame is mirrored (Z to -Z) before the
+fit and mapped back after it (:class:`MirroredCamera`), and the model's
+``notes`` say so.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from dataclasses import dataclass, fields
+from typing import Callable, Protocol
 
 import numpy as np
 
-from .camera import Camera
+from . import baselines
+from .camera import Camera, project
+from .correction import PaperCamera, PaperOptions
 from .errors import InputError
-from .linear import fit_dlt
-from .points import StereoPoints
+from .linear import fit_dlt, left_handed
+from .sweep import OrderSelection, fit_paper_rig
 from .triangulation import triangulate
+from .validation import as_image_sizes, as_matrix, as_points
 
-__all__ = ["CameraModel", "LinearCamera", "StereoModel", "fit_method", "METHOD_NAMES",
-           "per_camera_method"]
+__all__ = ["CameraModel", "LinearCamera", "MirroredCamera", "RigModel", "fit_method", "method_fitter",
+           "camera_from_dict", "METHOD_NAMES", "IMPROVED_DEFAULTS", "ROTATION_METHODS"]
 
 
 class CameraModel(Protocol):
@@ -53,102 +64,266 @@ class LinearCamera:
     M: np.ndarray
 
     def correct(self, pixels) -> np.ndarray:
-        return np.asarray(pixels, dtype=float)
+        return as_points(pixels, "pixels", 2)
+
+    def project(self, world) -> np.ndarray:
+        return project(self.M, world)
 
     def to_dict(self) -> dict:
-        return {"M": np.asarray(self.M).tolist()}
+        return {"model": "linear", "M": np.asarray(self.M).tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "LinearCamera":
+        return cls(as_matrix(d["M"], "M", (3, 4)))
+
+
+@dataclass(frozen=True, eq=False)
+class MirroredCamera:
+    """A camera model fitted in a world frame with one axis negated, mapped back to the caller's.
+
+    If ``inner`` was fitted to world points ``X D`` (``D`` the identity with
+    ``-1`` at ``axis``), then ``M = M_inner diag(D, 1)`` projects the caller's
+    points, and the image side (``correct``) is unchanged.
+    """
+
+    inner: object
+    axis: int = 2
+
+    @property
+    def _flip(self) -> np.ndarray:
+        d = np.ones(3)
+        d[self.axis] = -1.0
+        return d
+
+    @property
+    def M(self) -> np.ndarray:
+        return self.inner.M * np.append(self._flip, 1.0)
+
+    def correct(self, pixels) -> np.ndarray:
+        return self.inner.correct(pixels)
+
+    def project(self, world) -> np.ndarray:
+        return self.inner.project(as_points(world, "world", 3) * self._flip)
+
+    def to_dict(self) -> dict:
+        return {"model": "mirrored", "mirrored_axis": "XYZ"[self.axis], "M": self.M.tolist(),
+                "inner": self.inner.to_dict()}
+
+
+def camera_from_dict(d: dict):
+    """Rebuild a camera model from its ``to_dict()`` (the ``"model"`` field says which)."""
+    if not isinstance(d, dict) or "model" not in d:
+        raise InputError("camera: expected an object with a 'model' field")
+    kind = d["model"]
+    try:
+        if kind == "mirrored":
+            return MirroredCamera(camera_from_dict(d["inner"]), "XYZ".index(d["mirrored_axis"]))
+        if kind == "linear":
+            return LinearCamera.from_dict(d)
+        if kind == "paper":
+            return PaperCamera.from_dict(d)
+        if kind == "tsai":
+            return baselines.TsaiCamera.from_dict(d)
+        if str(kind).startswith("opencv"):
+            return baselines.OpenCVCamera.from_dict(d)
+        if kind == "camera":
+            return Camera.from_dict(d)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"camera ({kind}): missing or malformed field ({exc.__class__.__name__}: {exc})") from None
+    raise InputError(f"camera: unknown model {kind!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class RigModel:
+    """A calibrated rig: one camera model per camera, and how they were obtained.
+
+    Attributes
+    ----------
+    name : str
+        The method.
+    cameras : tuple
+        One camera model per camera (:class:`CameraModel`).
+    selection : dict, optional
+        How the paper's method chose its orders (and central points).
+    notes : tuple of str
+        Remarks for the user (e.g. a mirrored world frame).
+    """
+
+    name: str
+    cameras: tuple
+    selection: dict | None = None
+    notes: tuple = ()
+
+    @property
+    def left(self):
+        return self.cameras[0]
+
+    @property
+    def right(self):
+        return self.cameras[1]
+
+    @property
+    def orders(self) -> tuple[int, ...] | None:
+        """``(P_1, Q_1, ..., P_C, Q_C)`` of the paper's method, else None."""
+        if not all(isinstance(c, PaperCamera) for c in self.cameras):
+            return None
+        return tuple(o for c in self.cameras for o in c.orders)
+
+    def orders_text(self, names=None) -> str:
+        """``"4/4, 4/4"`` (or ``"L 4/4, R 4/4"`` with camera names); empty without orders."""
+        if self.orders is None:
+            return ""
+        names = names or [""] * len(self.cameras)
+        return ", ".join(f"{n} {c.orders[0]}/{c.orders[1]}".strip() for n, c in zip(names, self.cameras))
+
+    def reconstruct(self, *pixels) -> np.ndarray:
+        """3-D points from every camera's pixels (NaN: not seen): correct each image, then eq. (9)."""
+        if len(pixels) != len(self.cameras):
+            raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(self.cameras)} cameras")
+        corrected = []
+        for cam, uv in zip(self.cameras, pixels):
+            uv = np.asarray(uv, dtype=float)
+            seen = ~np.isnan(uv).any(axis=1)
+            out = np.full(uv.shape, np.nan)
+            if seen.any():
+                out[seen] = cam.correct(uv[seen])
+            corrected.append(out)
+        return triangulate([c.M for c in self.cameras], corrected)
+
+    def reconstruct_points(self, points) -> np.ndarray:
+        return self.reconstruct(*points.pixels)
+
+    def to_dict(self) -> dict:
+        out = {"cameras": [c.to_dict() for c in self.cameras]}
+        if self.selection is not None:
+            out["selection"] = self.selection
+        return out
 
 
 def fit_linear_camera(world, image, *, image_size=None, dlt: str = "normalized") -> LinearCamera:
     """DLT on all points (eq. 5)."""
-    return LinearCamera(fit_dlt(world, image, method=dlt))
+    return LinearCamera(fit_dlt(world, image, formulation=dlt))
 
 
-@dataclass(frozen=True, eq=False)
-class StereoModel:
-    """A calibrated stereo pair: two camera models and how they were obtained."""
-
-    name: str
-    left: Any
-    right: Any
-    info: dict = field(default_factory=dict)
-
-    def reconstruct(self, uv_left, uv_right) -> np.ndarray:
-        """3-D points from pixels of both cameras: correct each image, then eq. (9)."""
-        return triangulate(self.left.M, self.right.M,
-                           self.left.correct(uv_left), self.right.correct(uv_right))
-
-    def reconstruct_points(self, points: StereoPoints) -> np.ndarray:
-        return self.reconstruct(points.left, points.right)
-
-    def to_dict(self) -> dict:
-        return {"left": self.left.to_dict(), "right": self.right.to_dict(), **self.info}
+#: Methods whose lens model needs a proper rotation (a right-handed world frame).
+ROTATION_METHODS = ("tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted")
 
 
-def per_camera_method(fit_camera: Callable) -> Callable:
-    """Turn a per-camera fitter ``(world, image, image_size=..., **opts)`` into a stereo one."""
+def _per_camera(fit_camera: Callable, *, rotation: bool) -> Callable:
+    """A rig fitter from a per-camera fitter ``(world, image, image_size=..., **opts)``.
 
-    def fit(calibration: StereoPoints, *, image_size, **options):
-        left = fit_camera(calibration.world, calibration.left, image_size=image_size, **options)
-        right = fit_camera(calibration.world, calibration.right, image_size=image_size, **options)
-        return left, right, {}
+    With ``rotation=True`` a world frame that is left-handed relative to a
+    camera's image is mirrored for that camera (:class:`MirroredCamera`).
+    """
 
-    fit.__doc__ = fit_camera.__doc__
+    def fit(points, *, image_size, name, **options):
+        sizes = as_image_sizes(image_size, points.n_cameras)
+        cameras, mirrored = [], []
+        for c in range(points.n_cameras):
+            world, image = points.view(c)
+            if rotation and left_handed(world, image):
+                flip = np.array([1.0, 1.0, -1.0])
+                cameras.append(MirroredCamera(fit_camera(world * flip, image, image_size=sizes[c], **options)))
+                mirrored.append(points.names[c] or "1")
+            else:
+                cameras.append(fit_camera(world, image, image_size=sizes[c], **options))
+        notes = ()
+        if mirrored:
+            notes = (f"the world frame is left-handed relative to the image of camera(s) {', '.join(mirrored)}; "
+                     "methods that need a rotation are fitted with Z mirrored (Z -> -Z) and mapped back",)
+        return RigModel(name, tuple(cameras), notes=notes)
+
     return fit
 
 
 #: The improved variant of notebook 07: the paper's method with the number of
 #: central points and the orders (up to 6) both chosen by cross-validation.
-IMPROVED_DEFAULTS = {"orders": "cv", "n_central": "cv", "candidate_orders": (4, 5, 6),
-                     "candidate_n_central": (21, 50, 100, 200)}
+IMPROVED_DEFAULTS = {"candidate_orders": (4, 5, 6), "candidate_n_central": (21, 50, 100, 200), "scope": "per-camera"}
+
+_PAPER_OPTIONS = {f.name for f in fields(PaperOptions)}
+_SELECTION_OPTIONS = {f.name for f in fields(OrderSelection)}
 
 
-def _improved(fit_paper_stereo: Callable) -> Callable:
-    def fit(calibration, *, image_size, **options):
-        return fit_paper_stereo(calibration, image_size=image_size, **{**IMPROVED_DEFAULTS, **options})
-
-    return fit
+def _fit_paper(points, *, image_size, name, orders=None, **options):
+    """The paper's method (or the improved variant) from flat options (see :func:`fit_method`)."""
+    if name == "improved":
+        options = {**IMPROVED_DEFAULTS, **options}
+    unknown = set(options) - _PAPER_OPTIONS - _SELECTION_OPTIONS
+    if unknown:
+        raise InputError(f"{name}: unknown option(s) {', '.join(sorted(unknown))}; expected orders, "
+                         f"{', '.join(sorted(_PAPER_OPTIONS | _SELECTION_OPTIONS))}")
+    paper = PaperOptions(**{k: v for k, v in options.items() if k in _PAPER_OPTIONS})
+    selection = OrderSelection(**{k: v for k, v in options.items() if k in _SELECTION_OPTIONS})
+    cameras, choice = fit_paper_rig(points, image_size=image_size, options=paper, orders=orders,
+                                    selection=selection)
+    return RigModel(name, tuple(cameras), None if choice is None else choice.summary)
 
 
 def _registry() -> dict[str, Callable]:
-    from . import baselines, correction  # imported lazily: they import this module
-
+    tsai, opencv = baselines.fit_tsai_camera, baselines.fit_opencv_camera
     return {
-        "linear": per_camera_method(fit_linear_camera),
-        "paper": correction.fit_paper_stereo,
-        "improved": _improved(correction.fit_paper_stereo),
-        "tsai": per_camera_method(baselines.fit_tsai_camera),
-        "tsai_full": per_camera_method(lambda w, i, **kw: baselines.fit_tsai_camera(w, i, refine="full", **kw)),
-        "opencv": per_camera_method(baselines.fit_opencv_camera),
-        "opencv_k1": per_camera_method(lambda w, i, **kw: baselines.fit_opencv_camera(w, i, model="k1", **kw)),
+        "linear": _per_camera(fit_linear_camera, rotation=False),
+        "paper": _fit_paper,
+        "improved": _fit_paper,
+        "tsai": _per_camera(tsai, rotation=True),
+        "tsai_full": _per_camera(lambda w, i, **kw: tsai(w, i, refine="full", **kw), rotation=True),
+        "opencv": _per_camera(opencv, rotation=True),
+        "opencv_k1": _per_camera(lambda w, i, **kw: opencv(w, i, model="k1", **kw), rotation=True),
+        "opencv_tilted": _per_camera(lambda w, i, **kw: opencv(w, i, model="tilted", **kw), rotation=True),
     }
 
 
-METHOD_NAMES = ("linear", "paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "oracle")
+METHOD_NAMES = ("linear", "paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted",
+                "oracle")
 
 
-def fit_method(name: str, calibration: StereoPoints, *, image_size, truth=None, **options) -> StereoModel:
+def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigModel:
     """Fit the named method on calibration points.
 
     Parameters
     ----------
     name : str
         One of :data:`METHOD_NAMES`.
-    calibration : StereoPoints
-        World points and their pixels in both cameras.
-    image_size : (int, int)
-        Width and height in pixels.
-    truth : (Camera, Camera), optional
+    points : MultiViewPoints
+        World points and their pixels in every camera.
+    image_size : (int, int) or sequence of them
+        Width and height in pixels, for every camera or one per camera.
+    truth : sequence of Camera, optional
         The true cameras; required by ``"oracle"`` and ignored by the others.
     **options
-        Passed to the method's fitter.
+        Passed to the method's fitter. For ``paper`` and ``improved``: ``orders``
+        (fixed, ``(P_1, Q_1, ..., P_C, Q_C)``), the fields of
+        :class:`~stereocal.correction.PaperOptions` and of
+        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``dlt``.
     """
     if name == "oracle":
-        if truth is None or not all(isinstance(c, Camera) for c in truth):
-            raise InputError("truth: the oracle needs the true (left, right) cameras")
-        return StereoModel("oracle", truth[0], truth[1])
+        if truth is None or not all(isinstance(c, Camera) for c in truth) or len(truth) != points.n_cameras:
+            raise InputError("truth: the oracle needs the true cameras, one per camera of the point set")
+        return RigModel("oracle", tuple(truth))
     fitters = _registry()
     if name not in fitters:
         raise InputError(f"method: unknown method {name!r}; choose from {', '.join(METHOD_NAMES)}")
-    left, right, info = fitters[name](calibration, image_size=image_size, **options)
-    return StereoModel(name, left, right, info)
+    return fitters[name](points, image_size=image_size, name=name, **options)
+
+
+def method_fitter(name: str, *, image_size, truth=None, **options) -> Callable:
+    """``fit(points) -> RigModel`` for :func:`fit_method` with these arguments (for held-out loops)."""
+    if name not in METHOD_NAMES:
+        raise InputError(f"method: unknown method {name!r}; choose from {', '.join(METHOD_NAMES)}")
+
+    def fit(points):
+        return fit_method(name, points, image_size=image_size, truth=truth, **options)
+
+    return fit
+
+
+# TEMPORARY compatibility shims for tests/test_baselines.py while it is being reworked; removed below.
+def StereoModel(name, left, right, info=None):  # noqa: N802
+    return RigModel(name, (left, right))
+
+
+def per_camera_method(fit_camera):
+    def fit(points, *, image_size, **options):
+        model = _per_camera(fit_camera, rotation=False)(points, image_size=image_size, name="baseline", **options)
+        return model.left, model.right, {}
+    return fit

@@ -1,4 +1,4 @@
-"""Stereo point sets: world points and their pixels in both cameras."""
+"""Calibration point sets: world points and their pixels in one or more cameras."""
 
 from __future__ import annotations
 
@@ -6,36 +6,124 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import as_points, check_same_length
+from .errors import InputError
+from .validation import as_points
 
-__all__ = ["StereoPoints"]
+__all__ = ["MultiViewPoints", "default_camera_names"]
 
 
-@dataclass(frozen=True, eq=False)
-class StereoPoints:
-    """N world points ``(X, Y, Z)`` and their pixels ``(uL, vL)``, ``(uR, vR)``.
+def default_camera_names(n_cameras: int) -> tuple[str, ...]:
+    """``("",)`` for one camera, ``("L", "R")`` for a stereo pair, ``("1", ..., "N")`` otherwise.
 
-    Validated on construction: shapes ``(N, 3)``, ``(N, 2)``, ``(N, 2)``, finite values.
+    The names are the suffixes of the CSV columns ``u<name>, v<name>``.
+    """
+    if n_cameras == 1:
+        return ("",)
+    if n_cameras == 2:
+        return ("L", "R")
+    return tuple(str(i + 1) for i in range(n_cameras))
+
+
+def _as_pixels(values, name: str, n: int) -> np.ndarray:
+    """Pixels ``(n, 2)`` where a row of two NaN means "not seen"; half a pair or inf is refused."""
+    arr = np.asarray(values, dtype=float) if not isinstance(values, np.ndarray) else values.astype(float)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise InputError(f"{name}: expected an array of shape (N, 2), got shape {arr.shape}")
+    if len(arr) != n:
+        raise InputError(f"point arrays must have the same number of rows: world has {n}, {name} has {len(arr)}")
+    nan = np.isnan(arr)
+    half = nan.any(axis=1) & ~nan.all(axis=1)
+    if half.any():
+        raise InputError(f"{name}: row {int(np.flatnonzero(half)[0])} has one pixel coordinate but not the other")
+    if np.isinf(arr).any():
+        raise InputError(f"{name}: row {int(np.flatnonzero(np.isinf(arr).any(axis=1))[0])} has an infinite value")
+    return arr
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class MultiViewPoints:
+    """N world points ``(X, Y, Z)`` and their pixels ``(u, v)`` in each of C cameras.
+
+    ``MultiViewPoints(world, uv_1, ..., uv_C)``. A camera that does not see a
+    point has NaN in both of its pixel coordinates for that row; each camera is
+    calibrated on the points it sees. A stereo pair is ``C = 2`` (``left``,
+    ``right``). Validated on construction: shapes ``(N, 3)`` and ``(N, 2)``,
+    finite world coordinates, pixel pairs either complete or empty.
+
+    Attributes
+    ----------
+    world : ndarray, shape (N, 3)
+    pixels : tuple of ndarray, shape (N, 2) each
+    names : tuple of str
+        Camera names, the suffixes of the CSV columns (:func:`default_camera_names`).
     """
 
     world: np.ndarray
-    left: np.ndarray
-    right: np.ndarray
+    pixels: tuple
+    names: tuple
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "world", as_points(self.world, "world", 3))
-        object.__setattr__(self, "left", as_points(self.left, "left", 2))
-        object.__setattr__(self, "right", as_points(self.right, "right", 2))
-        check_same_length(world=self.world, left=self.left, right=self.right)
+    def __init__(self, world, *pixels, names=None) -> None:
+        world = as_points(world, "world", 3)
+        if not pixels:
+            raise InputError("pixels: at least one camera's pixels are needed")
+        names = default_camera_names(len(pixels)) if names is None else tuple(str(n) for n in names)
+        if len(names) != len(pixels) or len(set(names)) != len(names):
+            raise InputError(f"names: expected {len(pixels)} distinct camera names, got {names!r}")
+        label = ("left", "right") if len(pixels) == 2 else tuple(f"camera {n or 1}" for n in names)
+        pix = tuple(_as_pixels(p, label[c], len(world)) for c, p in enumerate(pixels))
+        object.__setattr__(self, "world", world)
+        object.__setattr__(self, "pixels", pix)
+        object.__setattr__(self, "names", names)
 
     def __len__(self) -> int:
         return len(self.world)
 
-    def subset(self, index) -> "StereoPoints":
+    @property
+    def n_cameras(self) -> int:
+        return len(self.pixels)
+
+    @property
+    def left(self) -> np.ndarray:
+        """Pixels of the first camera."""
+        return self.pixels[0]
+
+    @property
+    def right(self) -> np.ndarray:
+        """Pixels of the second camera."""
+        if self.n_cameras < 2:
+            raise InputError("right: this point set has a single camera")
+        return self.pixels[1]
+
+    @property
+    def seen(self) -> np.ndarray:
+        """``(C, N)`` booleans: which camera sees which point."""
+        return np.array([~np.isnan(p[:, 0]) for p in self.pixels])
+
+    @property
+    def complete(self) -> bool:
+        """True if every camera sees every point."""
+        return bool(self.seen.all())
+
+    def view(self, camera: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(world, pixels)`` of the points camera ``camera`` (0-based) sees."""
+        mask = ~np.isnan(self.pixels[camera][:, 0])
+        return self.world[mask], self.pixels[camera][mask]
+
+    def subset(self, index) -> "MultiViewPoints":
         """The points selected by an index array or boolean mask."""
         index = np.asarray(index)
-        return StereoPoints(self.world[index], self.left[index], self.right[index])
+        return MultiViewPoints(self.world[index], *(p[index] for p in self.pixels), names=self.names)
+
+    def cameras(self, indices) -> "MultiViewPoints":
+        """The same points seen by a subset of the cameras (0-based indices), in that order."""
+        indices = [int(i) for i in indices]
+        return MultiViewPoints(self.world, *(self.pixels[i] for i in indices),
+                               names=tuple(self.names[i] for i in indices))
+
+    def columns(self) -> list[str]:
+        """CSV column names: ``X, Y, Z, u<name>, v<name>, ...``."""
+        return ["X", "Y", "Z"] + [f"{a}{n}" for n in self.names for a in "uv"]
 
     def as_array(self) -> np.ndarray:
-        """Columns ``X, Y, Z, uL, vL, uR, vR``."""
-        return np.column_stack([self.world, self.left, self.right])
+        """Columns :meth:`columns` (NaN where a camera does not see a point)."""
+        return np.column_stack([self.world, *self.pixels])

@@ -28,7 +28,7 @@ import numpy as np
 
 from .camera import Camera, Distortion, Intrinsics
 from .errors import InputError
-from .points import StereoPoints
+from .points import MultiViewPoints
 
 __all__ = [
     "PAPER_M_LEFT", "PAPER_M_RIGHT", "PAPER_INTRINSICS_LEFT", "PAPER_INTRINSICS_RIGHT",
@@ -171,10 +171,10 @@ class SyntheticStereo:
     scenario: Scenario
     left: Camera
     right: Camera
-    calibration: StereoPoints
-    test: StereoPoints
-    calibration_true: StereoPoints
-    test_true: StereoPoints
+    calibration: MultiViewPoints
+    test: MultiViewPoints
+    calibration_true: MultiViewPoints
+    test_true: MultiViewPoints
 
 
 def generate(scenario: Scenario = Scenario()) -> SyntheticStereo:
@@ -205,22 +205,22 @@ def generate(scenario: Scenario = Scenario()) -> SyntheticStereo:
     def noisy(uv: np.ndarray) -> np.ndarray:
         return uv + rng.normal(0.0, scenario.noise_sigma, size=uv.shape)
 
-    calibration_true = StereoPoints(calib_w, calib_l, calib_r)
-    test_true = StereoPoints(test_w, test_l, test_r)
-    calibration = StereoPoints(calib_w, noisy(calib_l), noisy(calib_r))
-    test = StereoPoints(test_w, noisy(test_l), noisy(test_r))
+    calibration_true = MultiViewPoints(calib_w, calib_l, calib_r)
+    test_true = MultiViewPoints(test_w, test_l, test_r)
+    calibration = MultiViewPoints(calib_w, noisy(calib_l), noisy(calib_r))
+    test = MultiViewPoints(test_w, noisy(test_l), noisy(test_r))
     return SyntheticStereo(scenario, left, right, calibration, test, calibration_true, test_true)
 
 
 def observe_points(left: Camera, right: Camera, world, noise_sigma: float,
-                   rng: np.random.Generator) -> tuple[StereoPoints, StereoPoints]:
+                   rng: np.random.Generator) -> tuple[MultiViewPoints, MultiViewPoints]:
     """Project world points with both cameras; return (noisy, noise-free) point sets.
 
     Visibility is not checked: the caller chooses points both cameras see.
     """
     world = np.asarray(world, dtype=float)
-    true = StereoPoints(world, left.project(world), right.project(world))
-    noisy = StereoPoints(world, true.left + rng.normal(0.0, noise_sigma, true.left.shape),
+    true = MultiViewPoints(world, left.project(world), right.project(world))
+    noisy = MultiViewPoints(world, true.left + rng.normal(0.0, noise_sigma, true.left.shape),
                          true.right + rng.normal(0.0, noise_sigma, true.right.shape))
     return noisy, true
 

@@ -1,17 +1,19 @@
-"""The order sweep of Section 4, step 2: 3^4 = 81 combinations of (P_L, Q_L, P_R, Q_R).
+"""The order sweep of Section 4, step 2, order selection, and the paper's method on a rig.
 
-For every combination the calibration points are corrected, both M are refitted
-(eq. 8) and a point set is reconstructed (eq. 9); the error of the
+Every camera's orders ``(P, Q)`` take values in the candidate orders (the paper:
+2, 3, 4); a combination fixes them for every camera: 3^4 = 81 for a stereo
+pair. For every combination the calibration points are corrected, every M is
+refitted (eq. 8) and a point set is reconstructed (eq. 9); the error of the
 reconstruction in X, Y and Z is tabulated.
 
 Work is shared between combinations: a camera's ``delta_u`` depends only on P,
-its ``delta_v`` only on Q, and its refitted M on (P, Q), so the 81 combinations
-need 3 + 3 polynomial fits and 9 refitted matrices per camera, not 162 camera
-calibrations.
+its ``delta_v`` only on Q, and its refitted M on (P, Q)
+(:class:`~stereocal.correction.OrderFamily`), so the 81 combinations need 3 + 3
+polynomial fits and 9 refitted matrices per camera, not 162 camera calibrations.
 
-Two selection rules:
+Two selection rules (:class:`OrderSelection`):
 
-``"paper"``
+``"in-sample"``
     The paper keeps "the combination with the smallest mean error and variance
     in the three directions". A mean and a variance are combined here as the
     mean squared error, ``sum over X, Y, Z of (mean^2 + variance)``, which is the
@@ -22,113 +24,93 @@ Two selection rules:
     The same criterion on held-out points: k-fold cross-validation over the
     calibration points (each fold's points reconstructed by calibrations that
     did not use them).
+
+and two scopes: ``"joint"`` scores every combination of every camera by the 3-D
+error (the paper's sweep; 3^(2C) combinations for C cameras), ``"per-camera"``
+chooses each camera's orders on its own, by its reprojection error (in the
+corrected image, :func:`~stereocal.evaluation.reprojection_residuals`): 9
+combinations per camera, and the only choice with one camera.
 """
 
 from __future__ import annotations
 
 import itertools
 import warnings
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 
-from .correction import MAX_CONDITION, _fit_family, _validate
+from .camera import project
+from .correction import PaperOptions, effective_n_central, fit_order_family, fit_paper_camera
 from .errors import IllConditionedError, InputError
-from .points import StereoPoints
+from .evaluation import error_statistics, kfold_indices
 from .triangulation import triangulate
+from .validation import as_image_sizes
 
-__all__ = ["error_statistics", "sweep_orders", "cross_validate_orders", "select_orders",
-           "choose_orders", "choose_orders_and_central", "kfold_indices", "ORDER_COLUMNS"]
+__all__ = ["order_columns", "ORDER_COLUMNS", "sweep_orders", "cross_validate_orders", "camera_order_table",
+           "select_orders", "OrderSelection", "SELECTION_RULES", "SELECTION_SCOPES", "Choice", "choose",
+           "fit_paper_rig"]
 
-ORDER_COLUMNS = ["P_L", "Q_L", "P_R", "Q_R"]
-AXES = "XYZ"
-
-
-def error_statistics(estimated, truth) -> dict:
-    """Signed per-axis and 3-D distance statistics of a reconstruction.
-
-    Returns a dict with ``mean_X``, ``var_X``, ``rms_X`` (and Y, Z),
-    ``mean_dist``, ``median_dist``, ``rms_dist``, ``max_dist`` and
-    ``mean_abs`` (mean absolute per-axis error), in world units; variances in
-    squared world units (population variance).
-    """
-    e = np.asarray(estimated, dtype=float) - np.asarray(truth, dtype=float)
-    return _stats_from_errors(e)
+SELECTION_RULES = ("cv", "in-sample")
+SELECTION_SCOPES = ("auto", "joint", "per-camera")
 
 
-def _stats_from_errors(e: np.ndarray) -> dict:
-    out = {}
-    for j, a in enumerate(AXES):
-        out[f"mean_{a}"] = float(e[:, j].mean())
-        out[f"var_{a}"] = float(e[:, j].var())
-        out[f"rms_{a}"] = float(np.sqrt((e[:, j] ** 2).mean()))
-    d = np.linalg.norm(e, axis=1)
-    out.update(mean_dist=float(d.mean()), median_dist=float(np.median(d)),
-               rms_dist=float(np.sqrt((d**2).mean())), max_dist=float(d.max()),
-               mean_abs=float(np.abs(e).mean()))
-    return out
+def order_columns(names) -> list[str]:
+    """``P_<name>, Q_<name>`` for each camera (``P, Q`` for a camera without a name)."""
+    return [f"{a}_{n}" if n else a for n in names for a in "PQ"]
 
 
-def _combination_errors(fam_l, fam_r, points: StereoPoints, orders) -> dict:
-    """Signed 3-D errors of ``points`` for every fittable combination."""
-    corr_l = {P: fam_l.du[P](points.left) for P in fam_l.du}
-    corr_l_v = {Q: fam_l.dv[Q](points.left) for Q in fam_l.dv}
-    corr_r = {P: fam_r.du[P](points.right) for P in fam_r.du}
-    corr_r_v = {Q: fam_r.dv[Q](points.right) for Q in fam_r.dv}
-    out = {}
-    for PL, QL, PR, QR in itertools.product(orders, repeat=4):
-        if (PL, QL) not in fam_l.M or (PR, QR) not in fam_r.M:
-            continue
-        uv_l = points.left + np.column_stack([corr_l[PL], corr_l_v[QL]])
-        uv_r = points.right + np.column_stack([corr_r[PR], corr_r_v[QR]])
-        X = triangulate(fam_l.M[(PL, QL)], fam_r.M[(PR, QR)], uv_l, uv_r)
-        out[(PL, QL, PR, QR)] = X - points.world
-    return out
+#: The order columns of a stereo pair's sweep: ``P_L, Q_L, P_R, Q_R``.
+ORDER_COLUMNS = order_columns(("L", "R"))
 
 
-def _table(errors: dict) -> pd.DataFrame:
-    rows = [dict(zip(ORDER_COLUMNS, combo), **_stats_from_errors(e)) for combo, e in errors.items()]
-    return pd.DataFrame(rows, columns=ORDER_COLUMNS + list(_stats_from_errors(np.zeros((1, 3)))))
+@dataclass(frozen=True)
+class OrderSelection:
+    """How the orders (and optionally the central points) are chosen.
 
-
-def _families(calibration: StereoPoints, orders, strict: bool, **fit_opts):
-    world, left = _validate(calibration.world, calibration.left, "left")
-    _, right = _validate(calibration.world, calibration.right, "right")
-    fam_l = _fit_family(world, left, orders, orders, strict=strict, **fit_opts)
-    fam_r = _fit_family(world, right, orders, orders, strict=strict, **fit_opts)
-    return fam_l, fam_r
-
-
-def sweep_orders(calibration: StereoPoints, evaluation: StereoPoints | None = None, *,
-                 candidate_orders=(2, 3, 4), image_size=None, n_central: int | None = 21,
-                 basis: str = "tensor", scaling: str = "image", dlt: str = "paper",
-                 max_condition: float = MAX_CONDITION, strict: bool = True) -> pd.DataFrame:
-    """Reconstruction error of every order combination (Section 4, step 2).
-
-    Parameters
+    Attributes
     ----------
-    calibration : StereoPoints
-        Points the cameras are calibrated on.
-    evaluation : StereoPoints, optional
-        Points to reconstruct; the calibration points if not given (as the paper).
-    candidate_orders : sequence of int
-        Orders each of P_L, Q_L, P_R, Q_R takes (the paper: 2, 3, 4).
-    strict : bool
-        If False, orders that cannot be fitted are left out with a warning.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per combination: the orders and :func:`error_statistics`.
+    rule : {"cv", "in-sample"}
+        k-fold cross-validation, or the paper's rule on the calibration points.
+    candidate_orders : tuple of int
+        Values each of P and Q can take (the paper: 2, 3, 4).
+    folds, seed : int
+        Cross-validation folds and the seed of their assignment.
+    scope : {"auto", "joint", "per-camera"}
+        ``"auto"``: joint for two cameras (the paper's 81 combinations), per
+        camera otherwise.
+    candidate_n_central : tuple of int, optional
+        Also choose the number of central points of step 1 among these (by
+        cross-validation; not in the paper, see notebook 07).
     """
-    orders = _check_orders(candidate_orders)
-    fam_l, fam_r = _families(calibration, orders, strict, image_size=image_size, n_central=n_central,
-                             basis=basis, scaling=scaling, dlt=dlt, max_condition=max_condition)
-    _warn_failures(fam_l.failures, "left", fam_r.failures, "right")
-    table = _table(_combination_errors(fam_l, fam_r, evaluation or calibration, orders))
-    if table.empty:
-        raise IllConditionedError("candidate_orders: no order combination can be fitted to these points")
-    return table
+
+    rule: str = "cv"
+    candidate_orders: tuple = (2, 3, 4)
+    folds: int = 5
+    seed: int = 0
+    scope: str = "auto"
+    candidate_n_central: tuple | None = None
+
+    def __post_init__(self) -> None:
+        if self.rule not in SELECTION_RULES:
+            raise InputError(f"rule: expected one of {SELECTION_RULES}, got {self.rule!r}")
+        if self.scope not in SELECTION_SCOPES:
+            raise InputError(f"scope: expected one of {SELECTION_SCOPES}, got {self.scope!r}")
+        object.__setattr__(self, "candidate_orders", tuple(_check_orders(self.candidate_orders)))
+        if self.candidate_n_central is not None:
+            if self.rule != "cv":
+                raise InputError("candidate_n_central: the central points are chosen by cross-validation only")
+            object.__setattr__(self, "candidate_n_central", tuple(self.candidate_n_central))
+        if isinstance(self.folds, bool) or int(self.folds) != self.folds or self.folds < 2:
+            raise InputError(f"folds: expected an integer >= 2, got {self.folds!r}")
+
+    def scope_for(self, n_cameras: int) -> str:
+        if self.scope == "auto":
+            return "joint" if n_cameras == 2 else "per-camera"
+        if self.scope == "joint" and n_cameras < 2:
+            raise InputError("scope: a joint choice by 3-D error needs at least two cameras")
+        return self.scope
 
 
 def _check_orders(candidate_orders) -> list[int]:
@@ -141,24 +123,78 @@ def _check_orders(candidate_orders) -> list[int]:
     return orders
 
 
-def _warn_failures(*pairs) -> None:
-    for failures, side in zip(pairs[::2], pairs[1::2]):
-        for (axis, order), msg in failures.items():
-            warnings.warn(f"{side} camera: delta_{axis} of order {order} left out: {msg}", stacklevel=3)
+def _families(points, orders, options: PaperOptions, image_size, strict: bool) -> list:
+    sizes = as_image_sizes(image_size, points.n_cameras)
+    return [fit_order_family(*points.view(c), orders, orders, image_size=sizes[c], options=options, strict=strict)
+            for c in range(points.n_cameras)]
 
 
-def kfold_indices(n: int, folds: int, seed: int) -> list[np.ndarray]:
-    """Shuffled k-fold split of ``range(n)`` from an explicit seed."""
-    if not 2 <= folds <= n:
-        raise InputError(f"folds: need 2 <= folds <= number of points ({n}), got {folds}")
-    perm = np.random.default_rng(seed).permutation(n)
-    return [np.sort(f) for f in np.array_split(perm, folds)]
+def _combination_errors(families, points, orders) -> dict:
+    """Signed 3-D errors of ``points`` for every fittable combination (NaN where < 2 cameras see)."""
+    seen = points.seen
+    du = [{P: fam.du[P](p[s]) for P in fam.du} for fam, p, s in zip(families, points.pixels, seen)]
+    dv = [{Q: fam.dv[Q](p[s]) for Q in fam.dv} for fam, p, s in zip(families, points.pixels, seen)]
+    out = {}
+    for combo in itertools.product(orders, repeat=2 * len(families)):
+        pairs = list(zip(combo[::2], combo[1::2]))
+        if any(pq not in fam.M for pq, fam in zip(pairs, families)):
+            continue
+        uvs = []
+        for c, (P, Q) in enumerate(pairs):
+            uv = points.pixels[c].copy()
+            uv[seen[c]] += np.column_stack([du[c][P], dv[c][Q]])
+            uvs.append(uv)
+        X = triangulate([fam.M[pq] for fam, pq in zip(families, pairs)], uvs)
+        out[combo] = X - points.world
+    return out
 
 
-def cross_validate_orders(calibration: StereoPoints, *, folds: int = 5, seed: int = 0,
-                          candidate_orders=(2, 3, 4), image_size=None, n_central: int | None = 21,
-                          basis: str = "tensor", scaling: str = "image", dlt: str = "paper",
-                          max_condition: float = MAX_CONDITION) -> pd.DataFrame:
+def _table(errors: dict, columns: list[str]) -> pd.DataFrame:
+    stats = {combo: error_statistics(e, np.zeros_like(e)) for combo, e in errors.items()}
+    rows = [dict(zip(columns, combo), **s) for combo, s in stats.items()]
+    stat_names = list(next(iter(stats.values()))) if stats else []
+    return pd.DataFrame(rows, columns=columns + stat_names)
+
+
+def _warn_failures(families, names) -> None:
+    for fam, name in zip(families, names):
+        for (axis, order), msg in fam.failures.items():
+            warnings.warn(f"camera {name or 1}: delta_{axis} of order {order} left out: {msg}", stacklevel=3)
+
+
+def sweep_orders(calibration, evaluation=None, *, image_size=None, options: PaperOptions = PaperOptions(),
+                 candidate_orders=(2, 3, 4), strict: bool = True) -> pd.DataFrame:
+    """Reconstruction error of every order combination (Section 4, step 2).
+
+    Parameters
+    ----------
+    calibration : MultiViewPoints
+        Points the cameras are calibrated on (two or more cameras).
+    evaluation : MultiViewPoints, optional
+        Points to reconstruct; the calibration points if not given (as the paper).
+    candidate_orders : sequence of int
+        Orders each of P and Q takes (the paper: 2, 3, 4).
+    strict : bool
+        If False, orders that cannot be fitted are left out with a warning.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per combination: the orders (:func:`order_columns`) and
+        :func:`~stereocal.evaluation.error_statistics`.
+    """
+    orders = _check_orders(candidate_orders)
+    families = _families(calibration, orders, options, image_size, strict)
+    _warn_failures(families, calibration.names)
+    table = _table(_combination_errors(families, evaluation or calibration, orders),
+                   order_columns(calibration.names))
+    if table.empty:
+        raise IllConditionedError("candidate_orders: no order combination can be fitted to these points")
+    return table
+
+
+def cross_validate_orders(calibration, *, image_size=None, options: PaperOptions = PaperOptions(),
+                          candidate_orders=(2, 3, 4), folds: int = 5, seed: int = 0) -> pd.DataFrame:
     """Held-out reconstruction error of every combination by k-fold cross-validation.
 
     Each fold's points are reconstructed by cameras calibrated (and their
@@ -169,14 +205,12 @@ def cross_validate_orders(calibration: StereoPoints, *, folds: int = 5, seed: in
     orders = _check_orders(candidate_orders)
     pooled: dict = {}
     skipped: set = set()
-    n_combos = len(orders) ** 4
+    n_combos = len(orders) ** (2 * calibration.n_cameras)
     for held in kfold_indices(len(calibration), folds, seed):
         train = np.setdiff1d(np.arange(len(calibration)), held)
-        fam_l, fam_r = _families(calibration.subset(train), orders, False, image_size=image_size,
-                                 n_central=n_central, basis=basis, scaling=scaling, dlt=dlt,
-                                 max_condition=max_condition)
-        errs = _combination_errors(fam_l, fam_r, calibration.subset(held), orders)
-        skipped |= set(itertools.product(orders, repeat=4)) - set(errs)
+        families = _families(calibration.subset(train), orders, options, image_size, False)
+        errs = _combination_errors(families, calibration.subset(held), orders)
+        skipped |= set(itertools.product(orders, repeat=2 * calibration.n_cameras)) - set(errs)
         for combo, e in errs.items():
             pooled.setdefault(combo, []).append(e)
     complete = {c: np.vstack(v) for c, v in pooled.items() if c not in skipped}
@@ -186,10 +220,41 @@ def cross_validate_orders(calibration: StereoPoints, *, folds: int = 5, seed: in
     if not complete:
         raise IllConditionedError("candidate_orders: no order combination can be fitted in every "
                                   "cross-validation fold; lower the orders or add points")
-    return _table(complete)
+    return _table(complete, order_columns(calibration.names))
 
 
-def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int, int, int, int]:
+def camera_order_table(world, image, *, image_size=None, options: PaperOptions = PaperOptions(),
+                       candidate_orders=(2, 3, 4), rule: str = "cv", folds: int = 5,
+                       seed: int = 0) -> pd.DataFrame:
+    """Reprojection error (px, in the corrected image) of every ``(P, Q)`` of one camera.
+
+    ``rule="cv"``: each fold's points by a calibration on the other folds;
+    ``"in-sample"``: the calibration points themselves. Columns ``P, Q`` and
+    :func:`~stereocal.evaluation.error_statistics` of the residuals (axes u, v).
+    """
+    orders = _check_orders(candidate_orders)
+    n = len(world)
+    splits = ([(np.arange(n), np.arange(n))] if rule == "in-sample" else
+              [(np.setdiff1d(np.arange(n), held), held) for held in kfold_indices(n, folds, seed)])
+    pooled: dict = {}
+    skipped: set = set()
+    for train, held in splits:
+        fam = fit_order_family(world[train], image[train], orders, orders, image_size=image_size,
+                               options=options, strict=False)
+        uv = image[held]
+        du, dv = ({o: poly(uv) for o, poly in d.items()} for d in (fam.du, fam.dv))
+        skipped |= set(itertools.product(orders, orders)) - set(fam.M)
+        for (P, Q), M in fam.M.items():
+            residual = uv + np.column_stack([du[P], dv[Q]]) - project(M, world[held])
+            pooled.setdefault((P, Q), []).append(residual)
+    complete = {pq: np.vstack(v) for pq, v in pooled.items() if pq not in skipped}
+    if not complete:
+        raise IllConditionedError("candidate_orders: no (P, Q) can be fitted in every cross-validation fold; "
+                                  "lower the orders or add points")
+    return _table(complete, ["P", "Q"])
+
+
+def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int, ...]:
     """The combination with the smallest ``criterion`` (ties: lowest orders first).
 
     With the default ``rms_dist`` this is the paper's rule read as the smallest
@@ -197,15 +262,10 @@ def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int
     """
     if criterion not in table.columns:
         raise InputError(f"criterion: not a column of the table: {criterion!r}")
-    t = table.assign(_total=table[ORDER_COLUMNS].sum(axis=1))
-    best = t.sort_values([criterion, "_total"] + ORDER_COLUMNS, kind="stable").iloc[0]
-    return tuple(int(best[c]) for c in ORDER_COLUMNS)
-
-
-def _lowered(candidate_orders) -> list[int] | None:
-    """The candidate orders shifted down by one, or None below order 1."""
-    orders = _check_orders(candidate_orders)
-    return None if orders[0] <= 1 else [o - 1 for o in orders]
+    columns = [c for c in table.columns if c in ("P", "Q") or c[:2] in ("P_", "Q_")]
+    t = table.assign(_total=table[columns].sum(axis=1))
+    best = t.sort_values([criterion, "_total"] + columns, kind="stable").iloc[0]
+    return tuple(int(best[c]) for c in columns)
 
 
 def _with_lowering(select, candidate_orders):
@@ -215,67 +275,149 @@ def _with_lowering(select, candidate_orders):
         try:
             return select(orders), orders
         except IllConditionedError:
-            lower = _lowered(orders)
-            if lower is None:
+            if orders[0] <= 1:
                 raise
+            lower = [o - 1 for o in orders]
             warnings.warn(f"candidate_orders: no combination of orders {orders} can be fitted to these "
                           f"points; trying {lower}", stacklevel=3)
             orders = lower
 
 
-def choose_orders(calibration: StereoPoints, *, rule: str = "cv", folds: int = 5, seed: int = 0,
-                  candidate_orders=(2, 3, 4), **opts) -> tuple[tuple[int, int, int, int], dict]:
-    """Choose (P_L, Q_L, P_R, Q_R) by ``rule`` ("cv" or "paper"); returns the orders and a summary.
+@dataclass(frozen=True)
+class Choice:
+    """What :func:`choose` chose: flat orders ``(P_1, Q_1, ..., P_C, Q_C)``, each camera's
+    ``n_central`` (as requested, before :func:`~stereocal.correction.effective_n_central`)
+    and a JSON-ready summary of how."""
+
+    orders: tuple
+    n_central: tuple
+    summary: dict
+
+
+def _n_central_candidates(n_train: int, options: PaperOptions, selection: OrderSelection) -> list:
+    """Distinct candidates for n_central (those a small set reduces to the same number tried once)."""
+    if selection.candidate_n_central is None:
+        return [options.n_central]
+    distinct: dict = {}
+    for n_central in selection.candidate_n_central:
+        distinct.setdefault(effective_n_central(n_train, n_central), n_central)
+    return list(distinct.values())
+
+
+def _choose_joint(points, image_size, options: PaperOptions, selection: OrderSelection) -> Choice:
+    n_train = len(points) - len(points) // selection.folds if selection.rule == "cv" else len(points)
+    best, tried = None, {}
+    for n_central in _n_central_candidates(n_train, options, selection):
+        opts = replace(options, n_central=n_central)
+        if selection.rule == "cv":
+            def table_of(orders):
+                return cross_validate_orders(points, image_size=image_size, options=opts, candidate_orders=orders,
+                                             folds=selection.folds, seed=selection.seed)
+        else:
+            def table_of(orders):
+                return sweep_orders(points, image_size=image_size, options=opts, candidate_orders=orders,
+                                    strict=False)
+        table, used = _with_lowering(table_of, selection.candidate_orders)
+        orders = select_orders(table)
+        value = float(table.set_index(order_columns(points.names)).loc[orders, "rms_dist"])
+        tried[str(n_central)] = {"orders": list(orders), "criterion_value": value, "candidate_orders": used,
+                                 "n_combinations": int(len(table))}
+        if best is None or value < best[0]:
+            best = (value, n_central, orders)
+    value, n_central, orders = best
+    return Choice(tuple(orders), (n_central,) * points.n_cameras, _summary(selection, "joint", value, tried))
+
+
+def _summary(selection: OrderSelection, scope: str, value, tried) -> dict:
+    out = {"rule": selection.rule, "scope": scope, "criterion": "rms_dist", "criterion_value": value,
+           "tried": tried}
+    if selection.rule == "cv":
+        out.update(folds=selection.folds, seed=selection.seed)
+    return out
+
+
+def _choose_camera(world, image, image_size, options: PaperOptions, selection: OrderSelection):
+    folds = min(selection.folds, len(world))
+    n_train = len(world) - len(world) // folds if selection.rule == "cv" else len(world)
+    best, tried = None, {}
+    for n_central in _n_central_candidates(n_train, options, selection):
+        opts = replace(options, n_central=n_central)
+        table, used = _with_lowering(
+            lambda orders: camera_order_table(world, image, image_size=image_size, options=opts,
+                                              candidate_orders=orders, rule=selection.rule, folds=folds,
+                                              seed=selection.seed), selection.candidate_orders)
+        orders = select_orders(table)
+        value = float(table.set_index(["P", "Q"]).loc[orders, "rms_dist"])
+        tried[str(n_central)] = {"orders": list(orders), "criterion_value_px": value, "candidate_orders": used}
+        if best is None or value < best[0]:
+            best = (value, n_central, orders)
+    return best, tried
+
+
+def choose(points, *, image_size=None, options: PaperOptions = PaperOptions(),
+           selection: OrderSelection = OrderSelection()) -> Choice:
+    """Choose the orders (and, if asked, the central points) of the paper's method.
 
     Automatic choice: if no combination of the candidate orders can be fitted
     (more coefficients than points), the candidates are lowered by one, with a
     warning, until some can.
     """
-    if rule == "cv":
-        def select(orders):
-            return cross_validate_orders(calibration, folds=folds, seed=seed, candidate_orders=orders, **opts)
-    elif rule == "paper":
-        def select(orders):
-            return sweep_orders(calibration, strict=False, candidate_orders=orders, **opts)
-    else:
-        raise InputError(f"orders: the selection rule must be 'cv' or 'paper', got {rule!r}")
-    table, used = _with_lowering(select, candidate_orders)
-    chosen = select_orders(table)
-    best = table.set_index(ORDER_COLUMNS).loc[chosen]
-    how = {"rule": rule, "criterion": "rms_dist", "criterion_value": float(best["rms_dist"]),
-           "n_combinations": int(len(table)), "candidate_orders": used}
-    if rule == "cv":
-        how.update(folds=folds, seed=seed)
-    return chosen, how
+    scope = selection.scope_for(points.n_cameras)
+    if scope == "joint":
+        return _choose_joint(points, image_size, options, selection)
+    sizes = as_image_sizes(image_size, points.n_cameras)
+    orders, n_central, per_camera = [], [], {}
+    for c, name in enumerate(points.names):
+        (value, n_c, pq), tried = _choose_camera(*points.view(c), sizes[c], options, selection)
+        orders += list(pq)
+        n_central.append(n_c)
+        per_camera[name or "1"] = {"orders": list(pq), "n_central": n_c, "criterion_value_px": value,
+                                   "tried": tried}
+    summary = _summary(selection, "per-camera", None, per_camera)
+    summary["criterion"] = "rms of the reprojection residual in the corrected image (px)"
+    return Choice(tuple(orders), tuple(n_central), summary)
 
 
-def choose_orders_and_central(calibration: StereoPoints, *, candidate_n_central=(21, 50, 100, 200),
-                              candidate_orders=(2, 3, 4), folds: int = 5, seed: int = 0, **opts):
-    """Choose the number of central points of step 1 *and* the orders, by cross-validation.
+def fit_paper_rig(points, *, image_size=None, options: PaperOptions = PaperOptions(), orders=None,
+                  selection: OrderSelection = OrderSelection()) -> tuple[list, Choice | None]:
+    """Calibrate every camera of a rig by the paper's method, choosing the orders unless given.
 
-    For each candidate ``n_central`` the order combinations are cross-validated
-    with the same folds; the pair with the smallest held-out RMS 3-D error wins.
-    Candidates that a small point set reduces to the same effective number are
-    tried once; orders are lowered as in :func:`choose_orders` when none fits.
-    Returns ``(n_central, orders, summary)``.
+    Parameters
+    ----------
+    points : MultiViewPoints
+        Each camera is calibrated on the points it sees.
+    image_size : (int, int) or sequence of them, optional
+    options : PaperOptions
+    orders : sequence of int, optional
+        Fixed orders ``(P_1, Q_1, ..., P_C, Q_C)``; chosen by ``selection`` if not given.
+    selection : OrderSelection
+
+    Returns
+    -------
+    cameras : list of PaperCamera
+    choice : Choice or None
+        How the orders were chosen (None for fixed orders).
     """
-    from .correction import effective_n_central
+    choice = None
+    if orders is None:
+        choice = choose(points, image_size=image_size, options=options, selection=selection)
+        orders, n_central = choice.orders, choice.n_central
+    else:
+        orders = _fixed_orders(orders, points.n_cameras)
+        n_central = (options.n_central,) * points.n_cameras
+    sizes = as_image_sizes(image_size, points.n_cameras)
+    cameras = [fit_paper_camera(*points.view(c), image_size=sizes[c], orders=orders[2 * c:2 * c + 2],
+                                options=replace(options, n_central=n_central[c]))
+               for c in range(points.n_cameras)]
+    return cameras, choice
 
-    n_train = len(calibration) - len(calibration) // folds
-    distinct = {}
-    for n_central in candidate_n_central:
-        distinct.setdefault(effective_n_central(n_train, n_central), n_central)
-    best = None
-    tried = {}
-    for n_central in distinct.values():
-        table, used = _with_lowering(
-            lambda orders: cross_validate_orders(calibration, folds=folds, seed=seed, n_central=n_central,
-                                                 candidate_orders=orders, **opts), candidate_orders)
-        orders = select_orders(table)
-        value = float(table.set_index(ORDER_COLUMNS).loc[orders, "rms_dist"])
-        tried[str(n_central)] = {"orders": list(orders), "criterion_value": value, "candidate_orders": used}
-        if best is None or value < best[0]:
-            best = (value, n_central, orders)
-    value, n_central, orders = best
-    return n_central, orders, {"rule": "cv", "criterion": "rms_dist", "criterion_value": value,
-                               "folds": folds, "seed": seed, "n_central": n_central, "tried": tried}
+
+def _fixed_orders(orders, n_cameras: int) -> tuple[int, ...]:
+    try:
+        flat = tuple(int(o) for o in orders)
+    except (TypeError, ValueError):
+        raise InputError(f"orders: expected integers (P, Q for each camera), got {orders!r}") from None
+    if len(flat) != 2 * n_cameras or min(flat) < 0:
+        raise InputError(f"orders: expected {2 * n_cameras} non-negative orders (P, Q for each of the "
+                         f"{n_cameras} cameras), got {orders!r}")
+    return flat

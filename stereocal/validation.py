@@ -6,8 +6,8 @@ import numpy as np
 
 from .errors import DegenerateConfigurationError, InputError
 
-__all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "check_same_length", "check_duplicates",
-           "check_not_coplanar", "check_image_spread"]
+__all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
+           "check_duplicates", "check_not_coplanar", "check_image_spread"]
 
 
 def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
@@ -124,6 +124,23 @@ def as_image_size(image_size, name: str = "image_size") -> tuple[int, int]:
     if not ok or w <= 0 or h <= 0:
         raise InputError(f"{name}: expected two positive integers (width, height), got {image_size!r}")
     return w, h
+
+
+def as_image_sizes(image_size, n_cameras: int, name: str = "image_size") -> list:
+    """One ``(width, height)`` per camera: from None (unknown, for every camera), one pair
+    for every camera, or a sequence of ``n_cameras`` pairs."""
+    if image_size is None:
+        return [None] * n_cameras
+    try:
+        nested = len(image_size) > 0 and all(np.ndim(s) == 1 for s in image_size)
+    except TypeError:
+        raise InputError(f"{name}: expected (width, height) in pixels, got {image_size!r}") from None
+    if not nested:
+        return [as_image_size(image_size, name)] * n_cameras
+    if len(image_size) != n_cameras:
+        raise InputError(f"{name}: {len(image_size)} image sizes for {n_cameras} cameras; give one (W, H) "
+                         "for all or one per camera")
+    return [as_image_size(s, f"{name}[{c}]") for c, s in enumerate(image_size)]
 
 
 def check_image_spread(image: np.ndarray, name: str, *, rel_tol: float = 1e-9) -> None:

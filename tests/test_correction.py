@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from stereocal.correction import (Scaling, central_points, design_condition, design_matrix,
+from stereocal.correction import (PaperOptions, Scaling, central_points, design_condition, design_matrix,
                                   effective_n_central, fit_axis_polynomial, fit_paper_camera,
                                   monomial_exponents, n_terms)
 from stereocal.errors import IllConditionedError, InputError
@@ -62,7 +62,7 @@ def test_corrected_equals_linear_without_noise_or_distortion(pinhole_data):
 def test_paper_camera_exposes_its_model(default_data):
     d = default_data
     cam = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size,
-                           order_u=3, order_v=2)
+                           orders=(3, 2))
     assert cam.orders == (3, 2) and cam.basis == "tensor"
     assert cam.error_model.du.coef.shape == (16,) and cam.error_model.dv.coef.shape == (9,)
     assert cam.scaling == Scaling(1513.0, 1083.0, 1513.0, 1083.0)
@@ -105,9 +105,11 @@ def test_small_sets_reduce_the_central_points():
 def test_iterations_one_is_the_paper(default_data):
     d = default_data
     a = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size)
-    b = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size, iterations=1)
+    b = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size,
+                         options=PaperOptions(iterations=1))
     assert np.array_equal(a.M, b.M)
-    c = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size, iterations=5)
+    c = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size,
+                         options=PaperOptions(iterations=5))
     assert 1 < c.iterations <= 5 and not np.array_equal(a.M, c.M)
 
 
@@ -122,14 +124,18 @@ def test_paper_method_beats_linear_on_the_default_scenario(default_data):
 
 def test_bad_arguments(default_data):
     d = default_data
-    with pytest.raises(InputError, match="basis"):
-        fit_paper_camera(d.calibration.world, d.calibration.left, image_size=(3026, 2166), basis="spline")
+    for field, bad in (("basis", "spline"), ("scaling", "log"), ("dlt", "paper"), ("n_central", 4),
+                       ("iterations", 0), ("max_condition", 0.5)):
+        with pytest.raises(InputError, match=field):
+            PaperOptions(**{field: bad})
     with pytest.raises(InputError, match="image_size: needed"):
         fit_paper_camera(d.calibration.world, d.calibration.left)
-    with pytest.raises(InputError, match="scaling"):
-        fit_paper_camera(d.calibration.world, d.calibration.left, scaling="log")
-    with pytest.raises(InputError, match="orders"):
+    with pytest.raises(InputError, match="expected 4 non-negative orders"):
         fit_method("paper", d.calibration, image_size=(3026, 2166), orders=(3, 2))
+    with pytest.raises(InputError, match="unknown option"):
+        fit_method("paper", d.calibration, image_size=(3026, 2166), order_u=3)
+    with pytest.raises(InputError, match="orders: expected a pair"):
+        fit_paper_camera(d.calibration.world, d.calibration.left, image_size=(3026, 2166), orders=(3, 2, 1))
     with pytest.raises(InputError, match="same number of rows"):
         fit_paper_camera(d.calibration.world, d.calibration.left[:-1])
     for bad in ((3026,), "3026x2166", (0, 0)):

@@ -56,7 +56,7 @@ def test_fig4_summary_definitions():
 def test_the_paper_rule_is_optimistic_on_small_sets():
     """Choosing and judging on the same 90 points under-estimates the error on fresh points."""
     out = selection_bias([0, 1], base=Scenario(n_test=0, spacing=40.0))
-    paper = out[out["rule"] == "paper"]
+    paper = out[out["rule"] == "in-sample"]
     assert (paper["n_points"] == 90).all()
     assert paper["gap"].mean() > 0.02  # mm; measured about 0.07 (notebook 07)
 
@@ -102,15 +102,16 @@ def test_held_out_errors_do_not_leak(default_data):
     """Moving a point's true 3-D position changes its held-out error by exactly that amount:
     the calibrations that reconstructed it never saw it (nested CV included)."""
     from stereocal.evaluation import held_out_errors
-    from stereocal.points import StereoPoints
+    from stereocal.methods import method_fitter
+    from stereocal.points import MultiViewPoints
 
     pts = default_data.calibration.subset(np.arange(0, len(default_data.calibration), 4))
     size = default_data.scenario.image_size
     moved_world = pts.world.copy()
     moved_world[5] += [3.0, -2.0, 1.0]
-    moved = StereoPoints(moved_world, pts.left, pts.right)
+    moved = MultiViewPoints(moved_world, pts.left, pts.right)
     for name, opts in (("linear", {}), ("paper", {"candidate_orders": (2, 3)})):
-        a = held_out_errors(name, pts, image_size=size, folds=5, **opts)
-        b = held_out_errors(name, moved, image_size=size, folds=5, **opts)
+        fit = method_fitter(name, image_size=size, **opts)
+        a, b = (held_out_errors(fit, p, folds=5).errors for p in (pts, moved))
         assert np.allclose(b[5], a[5] - [3.0, -2.0, 1.0], atol=1e-9)
         assert not np.allclose(a, b)  # the moved point does calibrate the other folds

@@ -39,7 +39,7 @@ def test_writing_twice_gives_identical_bytes(tmp_path, default_data):
     (HEADER + "1,2,3,4,5,6,7\n1,2,3,4,5,6\n", "row 3 has 6 fields"),
     (HEADER + "1,2,3,4,5,6,7\n1,2,abc,4,5,6,7\n", "row 3, column Z: 'abc' is not a number"),
     (HEADER + "1,2,3,4,5,nan,7\n", "row 2, column uR: 'nan' is not a finite"),
-    (HEADER + "1,2,3,4,5,,7\n", "row 2, column uR: '' is not a number"),
+    (HEADER + "1,2,3,4,5,,7\n", "row 2: uR, vR: one pixel coordinate is empty"),
 ])
 def test_bad_csv_names_file_row_and_column(tmp_path, text, match):
     path = write(tmp_path, text)

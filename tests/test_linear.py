@@ -15,16 +15,16 @@ def same_up_to_scale(A, B):
     return np.abs(A - B).max() / np.abs(B).max()
 
 
-@pytest.mark.parametrize("method", ["paper", "normalized"])
+@pytest.mark.parametrize("method", ["m34", "normalized"])
 def test_dlt_exact_at_zero_noise(pinhole_data, method):
     d = pinhole_data
     for cam, uv in ((d.left, d.calibration.left), (d.right, d.calibration.right)):
-        M = fit_dlt(d.calibration.world, uv, method=method)
+        M = fit_dlt(d.calibration.world, uv, formulation=method)
         assert same_up_to_scale(M, cam.P) < 1e-9
 
 
 def test_paper_formulation_fixes_m34(pinhole_data):
-    M = fit_dlt(pinhole_data.calibration.world, pinhole_data.calibration.left, method="paper")
+    M = fit_dlt(pinhole_data.calibration.world, pinhole_data.calibration.left, formulation="m34")
     assert M[2, 3] == 1.0
 
 
@@ -34,8 +34,8 @@ def test_dlt_exact_on_random_cameras(seed):
     rng = np.random.default_rng(seed)
     cam = random_camera(rng)
     world = world_cloud(rng, cam, 30)
-    for method in ("paper", "normalized"):
-        M = fit_dlt(world, cam.project(world, distort=False), method=method)
+    for method in ("m34", "normalized"):
+        M = fit_dlt(world, cam.project(world, distort=False), formulation=method)
         assert same_up_to_scale(M, cam.P) < 1e-9
         # sign: the points are in front of the fitted camera
         assert np.all(world @ M[2, :3] + M[2, 3] > 0)
@@ -136,8 +136,8 @@ def test_rank_deficient_configuration_is_refused(pinhole_data):
 
 def test_unknown_method(pinhole_data):
     d = pinhole_data.calibration
-    with pytest.raises(ValueError, match="method"):
-        fit_dlt(d.world, d.left, method="magic")
+    with pytest.raises(InputError, match="formulation"):
+        fit_dlt(d.world, d.left, formulation="magic")
 
 
 def test_paper_formulation_refuses_an_origin_in_the_focal_plane(pinhole_data):
@@ -149,8 +149,8 @@ def test_paper_formulation_refuses_an_origin_in_the_focal_plane(pinhole_data):
     shifted = world - shift
     uv = cam.project(world, distort=False)
     with pytest.raises(IllConditionedError, match="focal plane"):
-        fit_dlt(shifted, uv, method="paper")
-    M = fit_dlt(shifted, uv, method="normalized")
+        fit_dlt(shifted, uv, formulation="m34")
+    M = fit_dlt(shifted, uv, formulation="normalized")
     assert np.abs(project_points(M, shifted) - uv).max() < 1e-6
 
 

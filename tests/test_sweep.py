@@ -3,8 +3,8 @@ import pytest
 
 from stereocal.correction import fit_paper_camera
 from stereocal.errors import InputError
-from stereocal.sweep import (ORDER_COLUMNS, cross_validate_orders, error_statistics, kfold_indices,
-                             select_orders, sweep_orders)
+from stereocal.evaluation import error_statistics, kfold_indices
+from stereocal.sweep import ORDER_COLUMNS, OrderSelection, choose, cross_validate_orders, select_orders, sweep_orders
 from stereocal.triangulation import triangulate
 
 
@@ -16,9 +16,9 @@ def test_sweep_equals_naive_loop(default_data):
     assert len(table) == 81
     for _, row in table.iterrows():
         PL, QL, PR, QR = (int(row[c]) for c in ORDER_COLUMNS)
-        left = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=sz, order_u=PL, order_v=QL)
-        right = fit_paper_camera(d.calibration.world, d.calibration.right, image_size=sz, order_u=PR, order_v=QR)
-        X = triangulate(left.M, right.M, left.correct(d.test.left), right.correct(d.test.right))
+        left = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=sz, orders=(PL, QL))
+        right = fit_paper_camera(d.calibration.world, d.calibration.right, image_size=sz, orders=(PR, QR))
+        X = triangulate([left.M, right.M], [left.correct(d.test.left), right.correct(d.test.right)])
         naive = error_statistics(X, d.test.world)
         assert all(row[k] == v for k, v in naive.items()), (PL, QL, PR, QR)
 
@@ -69,10 +69,8 @@ def test_kfold_indices_partition():
 
 
 def test_automatic_orders_are_lowered_with_a_warning(default_data):
-    from stereocal.sweep import choose_orders
-
     d = default_data
     small = d.calibration.subset(np.random.default_rng(0).choice(len(d.calibration), 26, replace=False))
     with pytest.warns(UserWarning, match="trying"):
-        orders, how = choose_orders(small, rule="cv", candidate_orders=(5, 6), image_size=d.scenario.image_size)
-    assert max(orders) <= 3 and max(how["candidate_orders"]) <= 4
+        choice = choose(small, selection=OrderSelection(candidate_orders=(5, 6)), image_size=d.scenario.image_size)
+    assert max(choice.orders) <= 3 and max(choice.summary["tried"]["21"]["candidate_orders"]) <= 4

@@ -3,17 +3,16 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 
+from helpers import random_camera, seeds, world_cloud
 from stereocal.errors import DegenerateConfigurationError, InputError
 from stereocal.linear import normalize_projection
-from stereocal.triangulation import triangulate
-
-from conftest import random_camera, seeds, world_cloud
+from stereocal.triangulation import triangulate, triangulation_system
 
 
 @pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])
 def test_exact_at_zero_noise(pinhole_data, method):
     d = pinhole_data
-    X = triangulate(d.left.P, d.right.P, d.calibration.left, d.calibration.right, method=method)
+    X = triangulate([d.left.P, d.right.P], [d.calibration.left, d.calibration.right], method=method)
     w = d.calibration.world
     assert np.abs(X - w).max() / np.abs(w).max() < 1e-9
 
@@ -21,7 +20,7 @@ def test_exact_at_zero_noise(pinhole_data, method):
 def test_agrees_with_opencv_on_noisy_points(default_data):
     d = default_data
     Ml, Mr = 2.5 * d.left.P, -0.1 * d.right.P  # arbitrary scales: ours normalises
-    ours = triangulate(Ml, Mr, d.calibration.left, d.calibration.right)
+    ours = triangulate([Ml, Mr], [d.calibration.left, d.calibration.right])
     ref = cv2.triangulatePoints(normalize_projection(Ml), normalize_projection(Mr),
                                 d.calibration.left.T, d.calibration.right.T)
     ref = (ref[:3] / ref[3]).T
@@ -30,24 +29,65 @@ def test_agrees_with_opencv_on_noisy_points(default_data):
 
 @settings(max_examples=25, deadline=None)
 @given(seed=seeds)
-def test_random_stereo_pairs(seed):
+def test_random_rigs_of_two_to_four_cameras(seed):
     rng = np.random.default_rng(seed)
-    a, b = random_camera(rng), random_camera(rng)
-    world = world_cloud(rng, a, 40)
-    assume(np.linalg.norm(a.center - b.center) > 50)  # a usable baseline
-    X = triangulate(a.P, b.P, a.project(world, distort=False), b.project(world, distort=False))
+    cams = [random_camera(rng) for _ in range(int(rng.integers(2, 5)))]
+    world = world_cloud(rng, cams[0], 40)
+    assume(min(np.linalg.norm(a.center - b.center) for a in cams for b in cams if a is not b) > 50)
+    X = triangulate([c.P for c in cams], [c.project(world, distort=False) for c in cams])
     assert np.abs(X - world).max() / np.abs(world).max() < 1e-7
+
+
+@pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])
+def test_solution_minimises_its_own_cost(default_data, method):
+    """No nearby point has a smaller residual of the stacked eq. (9) than the solution."""
+    d = default_data
+    Ms = [d.left.P, d.right.P]
+    pixels = [d.calibration.left[:30], d.calibration.right[:30]]
+    X = triangulate(Ms, pixels, method=method)
+    A, _ = triangulation_system(Ms, pixels)
+    Xh = np.column_stack([X, np.ones(len(X))])
+
+    def cost(Xh):  # homogeneous: the residual of the unit vector; inhomogeneous: with w = 1
+        v = Xh / np.linalg.norm(Xh, axis=1, keepdims=True) if method == "homogeneous" else Xh
+        return np.einsum("nij,nj->ni", A, v).__pow__(2).sum(axis=1)
+
+    rng = np.random.default_rng(0)
+    for step in (1e-3, 1e-1, 10.0):
+        moved = Xh + np.column_stack([rng.normal(0, step, (len(X), 3)), np.zeros(len(X))])
+        assert np.all(cost(moved) >= cost(Xh) * (1 - 1e-9))
+
+
+def test_three_cameras_with_missing_views_use_the_cameras_that_see():
+    rng = np.random.default_rng(3)
+    cams = [random_camera(rng, distortion_scale=0) for _ in range(3)]
+    world = world_cloud(rng, cams[0], 30)
+    pixels = [c.project(world) + rng.normal(0, 0.5, (30, 2)) for c in cams]
+    pixels[2][:10] = np.nan  # camera 3 does not see the first ten points
+    pixels[1][10:13] = np.nan  # camera 2 not the next three
+    pixels[0][13], pixels[1][13] = np.nan, np.nan  # point 13: one camera only
+    X = triangulate([c.P for c in cams], pixels)
+    pair = triangulate([cams[0].P, cams[1].P], [pixels[0][:10], pixels[1][:10]])
+    assert np.allclose(X[:10], pair, rtol=0, atol=1e-12)
+    assert np.isnan(X[13]).all() and np.isfinite(np.delete(X, 13, axis=0)).all()
+    assert np.abs(np.delete(X - world, 13, axis=0)).max() < 5.0
 
 
 def test_mismatched_inputs_are_refused(default_data):
     d = default_data
-    with pytest.raises(InputError, match="same number of rows"):
-        triangulate(d.left.P, d.right.P, d.calibration.left[:5], d.calibration.right[:6])
-    with pytest.raises(InputError, match=r"M_right: expected shape \(3, 4\)"):
-        triangulate(d.left.P, d.right.P[:, :3], d.calibration.left, d.calibration.right)
+    with pytest.raises(InputError, match=r"pixels\[1\]: expected shape \(5, 2\)"):
+        triangulate([d.left.P, d.right.P], [d.calibration.left[:5], d.calibration.right[:6]])
+    with pytest.raises(InputError, match=r"Ms\[1\]: expected shape \(3, 4\)"):
+        triangulate([d.left.P, d.right.P[:, :3]], [d.calibration.left, d.calibration.right])
+    with pytest.raises(InputError, match="at least two cameras"):
+        triangulate([d.left.P], [d.calibration.left])
+    with pytest.raises(InputError, match="2 pixel arrays for 3"):
+        triangulate([d.left.P] * 3, [d.calibration.left] * 2)
+    with pytest.raises(InputError, match="method"):
+        triangulate([d.left.P, d.right.P], [d.calibration.left, d.calibration.right], method="svd")
 
 
 def test_coincident_cameras_are_refused(default_data):
     d = default_data
     with pytest.raises(DegenerateConfigurationError, match="same ray"):
-        triangulate(d.left.P, d.left.P, d.calibration.left, d.calibration.left)
+        triangulate([d.left.P, d.left.P], [d.calibration.left, d.calibration.left])

@@ -1,0 +1,247 @@
+"""Calibrate a rig with several methods and report how well each does, as a user would.
+
+:func:`calibration_report` is what ``python -m stereocal calibrate`` runs: every
+method is fitted on all the points (the calibration a user keeps), judged on
+points it did not use (k-fold cross-validation, or a separate test set), and
+described by its in-sample reprojection RMS per camera. A method that fails is
+reported as failed, with its reason, and the others still run. The result is a
+JSON-ready dict (format :data:`FORMAT`) that also holds every method's
+calibration, so that :func:`reconstruct_from_calibration` can apply it again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .camera import project
+from .errors import InputError, StereocalError
+from .evaluation import (FIT_FAILURES, default_folds, held_out_errors, outlier_threshold, reprojection_residuals,
+                         residual_space, test_set_errors)
+from .linear import decompose_projection, fit_dlt, skew_angle_deg
+from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
+from .validation import as_image_sizes
+
+__all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "calibration_report", "format_report",
+           "reconstruct_from_calibration", "linear_diagnostics", "check_pixels_inside"]
+
+FORMAT = "stereocal-calibration/1"
+DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
+#: Accepted besides the defaults (slower, or for special lenses).
+OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1", "opencv_tilted")
+#: In-sample RMS above the DLT's by more than this (relative) is flagged.
+_WORSE_THAN_DLT = 1e-6
+
+
+def check_pixels_inside(points, sizes, source: str = "points") -> None:
+    """Refuse pixels outside their camera's image (a wrong ``--image-size`` or swapped columns)."""
+    for c, (uv, size) in enumerate(zip(points.pixels, sizes)):
+        outside = ((uv < 0) | (uv > np.array(size) - 1 + 0.5)).any(axis=1)
+        if outside.any():
+            row = int(np.flatnonzero(outside)[0]) + 2
+            raise InputError(f"{source}: row {row}: the pixel of camera {points.names[c] or 1} lies outside "
+                             f"the {size[0]}x{size[1]} image given by --image-size")
+
+
+def linear_diagnostics(points) -> list[dict]:
+    """Per camera: the normalised DLT's reprojection RMS, skew angle, principal point and handedness.
+
+    Raises the DLT's error, naming the camera, when a camera's points cannot
+    determine even the linear model (too few, coplanar, identical pixels):
+    then no method can calibrate it, and the input is at fault.
+    """
+    out = []
+    for c in range(points.n_cameras):
+        world, image = points.view(c)
+        try:
+            M = fit_dlt(world, image)
+        except StereocalError as exc:
+            raise type(exc)(f"camera {points.names[c] or 1}: {exc}") from None
+        residual = image - project(M, world)
+        d = decompose_projection(M, method="rq")
+        out.append({"camera": points.names[c] or "1", "n_points": int(len(world)),
+                    "rms_px": float(np.sqrt((residual**2).sum(axis=1).mean())), "skew_deg": skew_angle_deg(d.K),
+                    "principal_point": [d.cx, d.cy], "left_handed": bool(np.linalg.det(M[:, :3]) < 0)})
+    return out
+
+
+def _reprojection(model: RigModel, points) -> dict:
+    """In-sample reprojection RMS (px) per camera, and where it is measured."""
+    rms = {}
+    for c, cam in enumerate(model.cameras):
+        world, image = points.view(c)
+        r = reprojection_residuals(cam, world, image)
+        rms[points.names[c] or "1"] = float(np.sqrt((r**2).sum(axis=1).mean()))
+    spaces = sorted({residual_space(cam) for cam in model.cameras})
+    return {"reprojection_rms_px": rms, "residual_space": " and ".join(spaces)}
+
+
+def _flags(name: str, entry: dict, dlt: list[dict]) -> list[str]:
+    """A non-linear model that ends above the DLT's in-sample RMS is flagged, with the DLT's skew."""
+    if name == "linear" or name in ("paper", "improved"):
+        return []
+    flags = []
+    for d in dlt:
+        rms = entry["reprojection_rms_px"][d["camera"]]
+        if rms > d["rms_px"] * (1 + _WORSE_THAN_DLT):
+            flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
+                         f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg (a tilted "
+                         "sensor or a view through a window, which this lens model cannot represent)")
+    return flags
+
+
+def _errors_entry(result, points, key: str) -> dict:
+    d = result.distances
+    stats = result.statistics()
+    entry = {key: stats, "per_point": [None if not np.isfinite(x) else float(x) for x in d]}
+    if result.failed:
+        entry[key]["failures"] = list(result.failed)
+    if stats["n"] >= 5:
+        threshold = outlier_threshold(d)
+        entry["outliers"] = {"threshold": threshold,
+                             "rows": [int(i) + 2 for i in np.flatnonzero(np.nan_to_num(d, nan=-1.0) > threshold)]}
+    return entry
+
+
+def _method_entry(name, points, *, sizes, folds, seed, test, options, dlt, progress) -> dict:
+    fit = method_fitter(name, image_size=sizes, **options)
+    try:
+        model = fit(points)
+    except FIT_FAILURES as exc:
+        return {"error": str(exc)}
+    finally:
+        if progress:
+            progress()
+    if test is not None:
+        entry = _errors_entry(test_set_errors(model, test), test, "test")
+    else:
+        result = held_out_errors(fit, points, folds=folds, seed=seed, progress=progress)
+        if len(result.failed) == result.folds:
+            return {"error": f"no cross-validation fold could be fitted ({result.failed[0]})"}
+        entry = _errors_entry(result, points, "held_out")
+    entry.update(_reprojection(model, points))
+    entry["flags"] = _flags(name, entry, dlt)
+    entry["orders"] = model.orders_text(points.names) or None
+    entry["notes"] = list(model.notes)
+    entry["calibration"] = model.to_dict()
+    return entry
+
+
+def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=None, seed: int = 0, test=None,
+                       orders=None, source: str = "points", progress=None) -> dict:
+    """Fit each method, judge it on held-out points, and describe the result (JSON-ready).
+
+    Parameters
+    ----------
+    points : MultiViewPoints
+        Calibration points (every method is fitted on all of them).
+    image_size : (int, int) or one pair per camera
+    methods : sequence of str
+    folds : int, optional
+        Cross-validation folds (default :func:`~stereocal.evaluation.default_folds`);
+        not with ``test``.
+    seed : int
+        Seed of the fold assignment.
+    test : MultiViewPoints, optional
+        A separate test set (same cameras): its errors replace cross-validation.
+    orders : sequence of int, optional
+        Fixed orders of the paper's method, ``P, Q`` per camera.
+    progress : callable, optional
+        Called after each fit (one per method, plus one per fold).
+    """
+    sizes = as_image_sizes(image_size, points.n_cameras)
+    if test is not None and folds is not None:
+        raise InputError("--folds: a test set replaces the cross-validation; give one or the other")
+    if test is not None and test.names != points.names:
+        raise InputError(f"test: its cameras {test.names} differ from the calibration points' {points.names}")
+    folds = None if test is not None else (default_folds(len(points)) if folds is None else folds)
+    if folds is not None and not 2 <= folds <= len(points):
+        raise InputError(f"--folds: need 2 <= folds <= {len(points)} (the number of points), got {folds}")
+    dlt = linear_diagnostics(points)
+    result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,
+              "cameras": list(points.names), "image_size": [list(s) for s in sizes],
+              "unit": "px" if points.n_cameras == 1 else "world",
+              "evaluation": ({"scheme": "test set", "n_test": len(test)} if test is not None else
+                             {"scheme": "leave-one-out" if folds == len(points) else f"{folds}-fold",
+                              "folds": folds, "seed": seed}),
+              "linear_diagnostics": dlt, "notes": [], "methods": {}}
+    for name in methods:
+        opts = {"orders": tuple(orders)} if orders is not None and name == "paper" else {}
+        result["methods"][name] = _method_entry(name, points, sizes=sizes, folds=folds, seed=seed, test=test,
+                                                options=opts, dlt=dlt, progress=progress)
+    result["notes"] = _notes(result, points)
+    return result
+
+
+def _notes(result: dict, points) -> list[str]:
+    notes = []
+    if points.n_cameras == 1:
+        notes.append("one camera: errors are reprojection residuals in pixels; for the paper's method in the "
+                     "corrected image, |correct(u_observed) - M X|")
+    mirrored = [d["camera"] for d in result["linear_diagnostics"] if d["left_handed"]]
+    rotation = [m for m in result["methods"] if m in ROTATION_METHODS]
+    if mirrored and rotation:
+        notes.append(f"the world frame is left-handed relative to the image of camera(s) {', '.join(mirrored)}: "
+                     f"{', '.join(rotation)} fitted with Z mirrored (Z -> -Z) and mapped back")
+    return notes
+
+
+def format_report(result: dict) -> list[str]:
+    """The report as lines of text: a header, one row per method, then flags and outliers."""
+    unit = "px" if result["unit"] == "px" else "world units"
+    ev = result["evaluation"]
+    what = "reprojection error" if result["unit"] == "px" else "3-D error"
+    lines = [f"{result['n_points']} points, {result['n_cameras']} camera(s) from {result['input']}; "
+             f"held-out {what} ({ev['scheme']}), {unit}"]
+    lines += [f"note: {n}" for n in result["notes"]]
+    names = result["cameras"]
+    cams = " ".join(f"{'rms ' + (n or '1'):>9}" for n in names)
+    lines.append(f"{'method':<13} {'mean':>9} {'median':>9} {'rms':>9} {'max':>9} {'n':>5}  {cams}  orders")
+    tail = []
+    for name, e in result["methods"].items():
+        if "error" in e:
+            lines.append(f"{name:<13} failed: {e['error']}")
+            continue
+        s = e.get("held_out") or e["test"]
+        rms = " ".join(f"{e['reprojection_rms_px'][n or '1']:>9.3f}" for n in names)
+        lines.append(f"{name:<13} {s['mean']:>9.4f} {s['median']:>9.4f} {s['rms']:>9.4f} {s['max']:>9.4f} "
+                     f"{s['n']:>5}  {rms}  {e['orders'] or ''}")
+        if s.get("failed_folds"):
+            tail.append(f"{name}: {s['failed_folds']} of {s['folds']} folds could not be fitted (statistics over "
+                        f"the rest); first: {s['failures'][0]}")
+        tail += [f"{name}: {f}" for f in e["flags"]]
+        if e.get("outliers", {}).get("rows"):
+            rows = e["outliers"]["rows"]
+            tail.append(f"{name}: {len(rows)} point(s) above the outlier threshold "
+                        f"{e['outliers']['threshold']:.4g}: row(s) {', '.join(map(str, rows[:12]))}"
+                        f"{' ...' if len(rows) > 12 else ''}")
+    lines.append(f"(rms <camera>: in-sample reprojection RMS in px; for paper/improved in the corrected image)")
+    return lines + tail
+
+
+def reconstruct_from_calibration(calibration: dict, method: str, pixels) -> tuple[np.ndarray, dict]:
+    """3-D points and per-camera reprojection residuals (px) from a saved calibration.
+
+    ``calibration`` is the dict :func:`calibration_report` returns (as read back
+    from JSON); ``pixels`` one ``(N, 2)`` array per camera, NaN where a camera
+    does not see a point. Points fewer than two cameras see get NaN.
+    """
+    if calibration.get("format") != FORMAT:
+        raise InputError(f"calibration: expected format {FORMAT!r}, got {calibration.get('format')!r}")
+    entry = calibration.get("methods", {}).get(method)
+    if entry is None:
+        raise InputError(f"--method: {method!r} is not in the calibration; it has "
+                         f"{', '.join(calibration.get('methods', {})) or 'none'}")
+    if "calibration" not in entry:
+        raise InputError(f"--method: {method} failed in that calibration ({entry.get('error', 'no result')})")
+    cameras = tuple(camera_from_dict(d) for d in entry["calibration"]["cameras"])
+    if len(cameras) < 2:
+        raise InputError("calibration: a single camera cannot reconstruct 3-D points")
+    X = RigModel(method, cameras).reconstruct(*pixels)
+    residuals = {}
+    for name, cam, uv in zip(calibration["cameras"], cameras, pixels):
+        r = np.full(len(uv), np.nan)
+        ok = np.isfinite(uv).all(axis=1) & np.isfinite(X).all(axis=1)
+        if ok.any():
+            r[ok] = np.linalg.norm(reprojection_residuals(cam, X[ok], uv[ok]), axis=1)
+        residuals[name or "1"] = r
+    return X, residuals

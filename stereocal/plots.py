@@ -17,13 +17,18 @@ from .io import study_path
 
 __all__ = ["save_figure", "use_study_style", "plot_rig_3d", "plot_distortion_field",
            "plot_residual_field", "plot_error_fields", "plot_order_heatmaps", "plot_signed_errors",
-           "plot_image_points", "plot_scan", "plot_residual_vs_radius", "METHOD_COLORS", "METHOD_LABELS"]
+           "plot_image_points", "plot_scan", "plot_residual_vs_radius", "plot_image_residuals", "METHOD_COLORS",
+           "METHOD_MARKERS", "METHOD_LABELS"]
 
-METHOD_COLORS = {"linear": "#d62728", "paper": "#1f77b4", "paper_fixed": "#17becf", "tsai": "#ff7f0e",
-                 "tsai_full": "#e377c2", "opencv": "#2ca02c", "opencv_k1": "#bcbd22", "oracle": "#7f7f7f",
-                 "iterative": "#9467bd", "improved": "#9467bd"}
+#: Okabe & Ito's colour-blind-safe palette, one colour per method (with distinct markers).
+METHOD_COLORS = {"linear": "#D55E00", "paper": "#0072B2", "paper_fixed": "#56B4E9", "tsai": "#E69F00",
+                 "tsai_full": "#000000", "opencv": "#009E73", "opencv_k1": "#56B4E9", "opencv_tilted": "#F0E442",
+                 "oracle": "#999999", "iterative": "#CC79A7", "improved": "#CC79A7"}
+METHOD_MARKERS = {"linear": "s", "paper": "o", "paper_fixed": "v", "tsai": "^", "tsai_full": "<", "opencv": "D",
+                  "opencv_k1": "d", "opencv_tilted": "P", "oracle": "x", "iterative": ">", "improved": "*"}
 METHOD_LABELS = {"linear": "linear (DLT)", "paper": "paper's correction", "tsai": "Tsai two-step",
-                 "opencv": "OpenCV full model", "opencv_k1": "OpenCV k1 only", "oracle": "oracle (true cameras)",
+                 "tsai_full": "Tsai, full refinement", "opencv": "OpenCV full model", "opencv_k1": "OpenCV k1 only",
+                 "opencv_tilted": "OpenCV tilted sensor", "oracle": "oracle (true cameras)",
                  "improved": "improved variant"}
 
 
@@ -245,3 +250,29 @@ def plot_residual_vs_radius(pixels, residuals, center, *, ax=None, title=None, l
     if label:
         ax.legend()
     return ax
+
+
+def plot_image_residuals(image, pixels, residuals: dict, *, scale: float, title: str, unit: str = "px"):
+    """The camera's image with its points and each model's residual vectors, one panel per model.
+
+    ``residuals`` maps a label (a method name) to ``(N, 2)`` residuals at
+    ``pixels``; arrows are drawn ``scale`` times their length (said in each
+    panel's title) so that pixel-sized residuals are visible on a large image.
+    """
+    fig, axes = plt.subplots(1, len(residuals), figsize=(5.2 * len(residuals), 5.0), squeeze=False)
+    h, w = image.shape[:2]
+    for ax, (label, r) in zip(axes[0], residuals.items()):
+        ax.imshow(image, cmap="gray", extent=(-0.5, w - 0.5, h - 0.5, -0.5), alpha=0.55)
+        ax.scatter(pixels[:, 0], pixels[:, 1], s=4, c="#56B4E9", lw=0)
+        ax.quiver(pixels[:, 0], pixels[:, 1], r[:, 0], r[:, 1], color=METHOD_COLORS.get(label, "#D55E00"),
+                  angles="xy", scale_units="xy", scale=1.0 / scale, width=0.004)
+        rms = float(np.sqrt((np.asarray(r) ** 2).sum(axis=1).mean()))
+        ax.set_title(f"{METHOD_LABELS.get(label, label)}: RMS {rms:.2f} {unit}\n(arrows x{scale:g})", fontsize=10)
+        ax.set_xlim(-0.5, w - 0.5)
+        ax.set_ylim(h - 0.5, -0.5)
+        ax.set_xlabel("u (px)")
+        ax.grid(False)
+    axes[0][0].set_ylabel("v (px)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

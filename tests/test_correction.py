@@ -6,7 +6,9 @@ from stereocal.correction import (PaperOptions, Scaling, central_points, design_
                                   monomial_exponents, n_terms)
 from stereocal.errors import IllConditionedError, InputError
 from stereocal.linear import dlt_conditioning, fit_dlt, normalize_projection
+from stereocal.camera import project
 from stereocal.methods import fit_method
+from stereocal.scene import Scenario, generate
 from stereocal.sweep import error_statistics
 
 
@@ -141,3 +143,39 @@ def test_bad_arguments(default_data):
     for bad in ((3026,), "3026x2166", (0, 0)):
         with pytest.raises(InputError, match="image_size"):
             fit_paper_camera(d.calibration.world, d.calibration.left, image_size=bad)
+
+
+def test_central_points_on_a_dense_grid_cover_the_same_patch():
+    """On a dense grid (2.5 mm instead of 12.5 mm) the 21 nearest points are one face's tiny patch;
+    the central set grows until the DLT is well-posed at the scale of the whole rig."""
+    d = generate(Scenario(spacing=2.5, n_test=0))
+    cal, centre = d.calibration, np.array(d.scenario.image_size) / 2
+    assert len(cal) > 15000
+    for uv in (cal.left, cal.right):
+        idx = central_points(uv, 21, centre, cal.world)
+        assert 21 < len(idx) < len(cal) // 10
+        assert dlt_conditioning(cal.world[idx], uv[idx], normalize_like=(cal.world, uv)) >= 1e-3
+        M = fit_dlt(cal.world[idx], uv[idx], formulation="m34")
+        # the central fit predicts the whole block about as well as on the sparse grid (a few tens of px)
+        assert np.sqrt(((project(M, cal.world) - uv) ** 2).sum(1).mean()) < 100
+
+
+def test_central_points_of_repeated_measurements_span_many_targets():
+    """50,000 jittered copies of the 808 points: the 21 nearest the centre are copies of one target,
+    well spread at their own scale (jitter), but useless for the rig; the paper's method still works."""
+    d = generate(Scenario(n_test=0))
+    rng = np.random.default_rng(0)
+    reps = np.repeat(np.arange(len(d.calibration)), 62)[:50000]
+    world = d.calibration.world[reps] + rng.normal(0, 0.05, (len(reps), 3))
+    uv = d.calibration.left[reps] + rng.normal(0, 0.3, (len(reps), 2))
+    centre = np.array(d.scenario.image_size) / 2
+    plain = central_points(uv, 21, centre)
+    assert len(np.unique(reps[plain])) <= 2 and dlt_conditioning(world[plain], uv[plain]) > 1e-2
+    idx = central_points(uv, 21, centre, world)
+    assert len(np.unique(reps[idx])) >= 21
+    cam = fit_paper_camera(world, uv, image_size=d.scenario.image_size, orders=(4, 4))
+    test = d.test.left
+    reference = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size,
+                                 orders=(4, 4))
+    gap = np.abs(project(cam.M, d.test.world) - cam.correct(test)).mean()
+    assert gap < 2 * np.abs(project(reference.M, d.test.world) - reference.correct(test)).mean()

@@ -15,7 +15,7 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
-.PHONY: reproduce test env bench lab full-mc clean
+.PHONY: reproduce test env bench lab full-mc corners clean
 
 $(STAMP): environment.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,11 @@ test: $(STAMP)
 full-mc: $(STAMP)
 	STEREOCAL_FULL_MC=1 $(BIN)/python tools/run_notebooks.py --output-dir build/full_mc \
 		notebooks/06_where_it_works.ipynb notebooks/07_selection_and_variant.ipynb
+
+# Every checkerboard corner of the bailus stereo images -> data/real/bailus_shoot1/corners.csv
+# (committed; the notebooks read the CSV, they do not rerun the extraction).
+corners: $(STAMP)
+	$(BIN)/python tools/extract_corners.py
 
 bench: $(STAMP)
 	$(BIN)/python -m stereocal bench

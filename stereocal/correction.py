@@ -56,6 +56,8 @@ MAX_CONDITION = 1e12
 MIN_CENTRAL_CONDITIONING = 1e-2
 #: The same, with the normalisation of all the calibration points (the rig's scale).
 MIN_CENTRAL_RIG_CONDITIONING = 1e-3
+#: Counts searched one by one (beyond: bisection) when growing the central points.
+_LINEAR_SEARCH = 32
 
 
 @dataclass(frozen=True)
@@ -357,10 +359,12 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
       too small to fix a camera for the whole rig, however well spread they are
       at their own scale.
 
-    The number is grown by doubling, then bisection between the last failing
-    and the first passing count, so that a dense set needs a few dozen DLT
-    conditionings, not one per added point. The number actually used is the
-    length of the result (every point if no count passes).
+    The result is the smallest count that passes both, found by doubling the
+    count until it passes and then searching between the last failing and the
+    first passing count: one by one over a short range (the conditioning is not
+    monotone in the count), by bisection over a long one, so that a dense set
+    needs a few dozen DLT conditionings, not one per added point. The number
+    actually used is the length of the result (every point if no count passes).
     """
     d2 = ((image - np.asarray(center, dtype=float)) ** 2).sum(axis=1)
     order = np.argsort(d2, kind="stable")
@@ -377,10 +381,12 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
         if hi == len(order):
             return np.sort(order)
         lo, hi = hi, min(2 * hi, len(order))
-    while hi - lo > 1 and hi > n:
+    while hi - lo > _LINEAR_SEARCH and hi > n:
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if well_posed(mid) else (mid, hi)
-    return np.sort(order[:hi])
+    # The conditioning is not monotone in the count: over a short range, take
+    # the smallest count that passes, not just some boundary.
+    return np.sort(order[:next((k for k in range(lo + 1, hi) if well_posed(k)), hi)])
 
 
 def _center_of(image_size, image: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ from .errors import DataFileError
 from .points import MultiViewPoints
 
 __all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
-           "read_observations_csv", "write_columns_csv",
+           "read_observations_csv", "write_columns_csv", "read_image",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
@@ -265,6 +265,19 @@ def read_cameras_json(path) -> dict[str, Camera]:
         except (KeyError, TypeError, ValueError) as exc:
             raise DataFileError(f"{path}: camera {name!r} is malformed ({exc.__class__.__name__}: {exc})") from None
     return out
+
+
+def read_image(path) -> np.ndarray:
+    """An image file as an 8-bit grey-level array, or :class:`DataFileError` naming the file."""
+    import cv2
+
+    path = Path(path)
+    if not path.is_file():
+        raise DataFileError(f"{path}: image file not found")
+    gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if gray is None or gray.size == 0:
+        raise DataFileError(f"{path}: cannot be decoded as an image (not a JPEG/PNG file, or corrupted)")
+    return gray
 
 
 def study_path(*parts: str) -> Path:

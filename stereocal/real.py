@@ -15,9 +15,9 @@ import pandas as pd
 
 from .errors import DataFileError
 from .evaluation import paired_bootstrap
-from .io import read_points_csv, study_path
+from .io import read_image, read_points_csv, study_path
 
-__all__ = ["RealDataSet", "REAL_DATA_SETS", "report_frame", "bootstrap_table", "level_splits", "read_image"]
+__all__ = ["RealDataSet", "REAL_DATA_SETS", "report_frame", "bootstrap_table", "level_splits"]
 
 
 @dataclass(frozen=True)
@@ -63,16 +63,6 @@ REAL_DATA_SETS = {
                             "the toolbox's README: residuals of a good calibration have a standard deviation "
                             "under 0.2 px"),
 }
-
-
-def read_image(path) -> np.ndarray:
-    """A grey-level image (uint8), or :class:`DataFileError` naming the file."""
-    import cv2
-
-    image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if image is None:
-        raise DataFileError(f"{path}: missing or not an image OpenCV can read")
-    return image
 
 
 def report_frame(result: dict, *, key: str = "held_out") -> pd.DataFrame:

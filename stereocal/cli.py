@@ -159,13 +159,17 @@ def _reconstruct(args) -> int:
     if not isinstance(calibration, dict) or "cameras" not in calibration:
         raise StereocalError(f"{args.calibration}: not a calibration written by calibrate --json")
     pixels, others = read_observations_csv(args.observations, calibration["cameras"])
-    X, residuals = reconstruct_from_calibration(calibration, args.method, pixels)
+    X, residuals, outside = reconstruct_from_calibration(calibration, args.method, pixels)
     columns = {**others, "X": X[:, 0], "Y": X[:, 1], "Z": X[:, 2]}
     columns.update({f"residual_{name}_px": r for name, r in residuals.items()})
+    if outside is not None:
+        columns["outside_calibrated_region"] = ["1" if o else "0" for o in outside]
     write_columns_csv(args.out, columns, decimals=9)
     missing = int(np.isnan(X[:, 0]).sum())
     print(f"{len(X) - missing} of {len(X)} points reconstructed with {args.method} to {args.out}"
-          + (f"; {missing} seen by fewer than two cameras left empty" if missing else ""))
+          + (f"; {missing} seen by fewer than two cameras left empty" if missing else "")
+          + (f"; {int(outside.sum())} outside the calibrated image region (the correction extrapolates there)"
+             if outside is not None and outside.any() else ""))
     return 0
 
 

@@ -32,7 +32,7 @@ reports the condition number of its design matrix).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -275,6 +275,9 @@ class PaperCamera:
         Indices of the calibration points used for ``M_initial``.
     iterations : int
         Number of times steps 1-3 were run (1 for the paper's method).
+    hull : ndarray (K, 2), optional
+        Vertices of the convex hull of the calibration pixels, counter-clockwise:
+        the image region where the polynomials were fitted (:meth:`outside`).
     """
 
     M: np.ndarray
@@ -282,6 +285,21 @@ class PaperCamera:
     error_model: ErrorModel
     central: np.ndarray
     iterations: int = 1
+    hull: np.ndarray | None = None
+
+    def outside(self, pixels, *, margin: float = 0.0) -> np.ndarray:
+        """Which pixels lie outside the calibrated region (farther than ``margin`` px from the hull).
+
+        There the correction is a polynomial extrapolated beyond the points it
+        was fitted to, and can be wildly wrong (notebooks 06 and 10).
+        """
+        pixels = as_points(pixels, "pixels", 2)
+        if self.hull is None:
+            return np.zeros(len(pixels), dtype=bool)
+        edges = np.roll(self.hull, -1, axis=0) - self.hull
+        rel = pixels[:, None, :] - self.hull[None, :, :]
+        cross = edges[None, :, 0] * rel[:, :, 1] - edges[None, :, 1] * rel[:, :, 0]
+        return (cross / np.linalg.norm(edges, axis=1)).min(axis=1) < -margin
 
     @property
     def orders(self) -> tuple[int, int]:
@@ -305,7 +323,7 @@ class PaperCamera:
                 "orders": {"P": self.orders[0], "Q": self.orders[1]}, "basis": self.basis,
                 "scaling": {"cu": s.cu, "cv": s.cv, "su": s.su, "sv": s.sv},
                 "central": [int(i) for i in self.central], "n_central": int(len(self.central)),
-                "iterations": self.iterations,
+                "iterations": self.iterations, "hull": None if self.hull is None else self.hull.tolist(),
                 "delta_u": self.error_model.du.to_dict(), "delta_v": self.error_model.dv.to_dict()}
 
     @classmethod
@@ -313,8 +331,10 @@ class PaperCamera:
         """The camera :meth:`to_dict` wrote (raises :class:`InputError` naming a bad field)."""
         try:
             du, dv = (AxisPolynomial.from_dict(d[k]) for k in ("delta_u", "delta_v"))
+            hull = None if d.get("hull") is None else as_points(d["hull"], "hull", 2, min_count=3)
             return cls(as_matrix(d["M"], "M", (3, 4)), as_matrix(d["M_initial"], "M_initial", (3, 4)),
-                       ErrorModel(du, dv), np.asarray(d.get("central", []), dtype=int), int(d.get("iterations", 1)))
+                       ErrorModel(du, dv), np.asarray(d.get("central", []), dtype=int), int(d.get("iterations", 1)),
+                       hull)
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"paper camera: missing or malformed field ({exc.__class__.__name__}: {exc})") from None
 
@@ -503,7 +523,14 @@ def fit_paper_camera(world, image, *, image_size=None, orders=(3, 2),
         done += 1
         if _relative_change(M_prev, fam.M[(P, Q)]) < 1e-10:
             break
-    return fam.camera(P, Q, done)
+    return replace(fam.camera(P, Q, done), hull=_convex_hull(np.asarray(image, dtype=float)))
+
+
+def _convex_hull(pixels: np.ndarray) -> np.ndarray:
+    """Counter-clockwise vertices of the convex hull of the pixels (scipy's Qhull)."""
+    from scipy.spatial import ConvexHull
+
+    return pixels[ConvexHull(pixels).vertices]
 
 
 def _order_pair(orders) -> tuple[int, int]:

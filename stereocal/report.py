@@ -19,10 +19,11 @@ from .evaluation import (FIT_FAILURES, default_folds, held_out_errors, outlier_t
                          residual_space, test_set_errors)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
+from .points import MultiViewPoints
 from .validation import as_image_sizes
 
 __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "calibration_report", "format_report",
-           "reconstruct_from_calibration", "linear_diagnostics", "check_pixels_inside"]
+           "reconstruct_from_calibration", "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region"]
 
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
@@ -113,6 +114,9 @@ def _method_entry(name, points, *, sizes, folds, seed, test, options, dlt, progr
             progress()
     if test is not None:
         entry = _errors_entry(test_set_errors(model, test), test, "test")
+        outside = outside_calibrated_region(model, test)
+        if outside is not None:
+            entry["test"]["outside_calibrated_region"] = int(outside.sum())
     else:
         result = held_out_errors(fit, points, folds=folds, seed=seed, progress=progress)
         if len(result.failed) == result.folds:
@@ -124,6 +128,18 @@ def _method_entry(name, points, *, sizes, folds, seed, test, options, dlt, progr
     entry["notes"] = list(model.notes)
     entry["calibration"] = model.to_dict()
     return entry
+
+
+def outside_calibrated_region(model: RigModel, points) -> np.ndarray | None:
+    """Points whose pixel lies outside the calibrated image region of some camera that sees it,
+    for models with that notion (the paper's polynomial); None for the others."""
+    if not all(hasattr(c, "outside") for c in model.cameras):
+        return None
+    out = np.zeros(len(points), dtype=bool)
+    for cam, uv in zip(model.cameras, points.pixels):
+        seen = ~np.isnan(uv[:, 0])
+        out[seen] |= cam.outside(uv[seen])
+    return out
 
 
 def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=None, seed: int = 0, test=None,
@@ -205,6 +221,9 @@ def format_report(result: dict) -> list[str]:
         rms = " ".join(f"{e['reprojection_rms_px'][n or '1']:>9.3f}" for n in names)
         lines.append(f"{name:<13} {s['mean']:>9.4f} {s['median']:>9.4f} {s['rms']:>9.4f} {s['max']:>9.4f} "
                      f"{s['n']:>5}  {rms}  {e['orders'] or ''}")
+        if s.get("outside_calibrated_region"):
+            tail.append(f"{name}: {s['outside_calibrated_region']} of {s['n']} test point(s) lie outside the image "
+                        "region the calibration points cover: the polynomial correction extrapolates there")
         if s.get("failed_folds"):
             tail.append(f"{name}: {s['failed_folds']} of {s['folds']} folds could not be fitted (statistics over "
                         f"the rest); first: {s['failures'][0]}")
@@ -218,8 +237,10 @@ def format_report(result: dict) -> list[str]:
     return lines + tail
 
 
-def reconstruct_from_calibration(calibration: dict, method: str, pixels) -> tuple[np.ndarray, dict]:
-    """3-D points and per-camera reprojection residuals (px) from a saved calibration.
+def reconstruct_from_calibration(calibration: dict, method: str, pixels) -> tuple[np.ndarray, dict, np.ndarray | None]:
+    """3-D points, per-camera reprojection residuals (px) and, for the paper's polynomial, which
+    points lie outside the calibrated image region (:func:`outside_calibrated_region`), from a
+    saved calibration.
 
     ``calibration`` is the dict :func:`calibration_report` returns (as read back
     from JSON); ``pixels`` one ``(N, 2)`` array per camera, NaN where a camera
@@ -236,7 +257,8 @@ def reconstruct_from_calibration(calibration: dict, method: str, pixels) -> tupl
     cameras = tuple(camera_from_dict(d) for d in entry["calibration"]["cameras"])
     if len(cameras) < 2:
         raise InputError("calibration: a single camera cannot reconstruct 3-D points")
-    X = RigModel(method, cameras).reconstruct(*pixels)
+    model = RigModel(method, cameras)
+    X = model.reconstruct(*pixels)
     residuals = {}
     for name, cam, uv in zip(calibration["cameras"], cameras, pixels):
         r = np.full(len(uv), np.nan)
@@ -244,4 +266,5 @@ def reconstruct_from_calibration(calibration: dict, method: str, pixels) -> tupl
         if ok.any():
             r[ok] = np.linalg.norm(reprojection_residuals(cam, X[ok], uv[ok]), axis=1)
         residuals[name or "1"] = r
-    return X, residuals
+    outside = outside_calibrated_region(model, MultiViewPoints(np.zeros((len(X), 3)), *pixels))
+    return X, residuals, outside

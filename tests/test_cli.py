@@ -88,7 +88,8 @@ def test_reconstruct_from_the_json_gives_the_points_of_calibrate(tmp_path, small
         code, text, _ = run(["reconstruct", out, obs, "--method", name, "--out", xyz], capsys)
         assert code == 0 and "26 of 26 points" in text
         rows = xyz.read_text().splitlines()
-        assert rows[0] == "id,X,Y,Z,residual_L_px,residual_R_px" and rows[1].startswith("p0,")
+        extra = ",outside_calibrated_region" if name == "paper" else ""
+        assert rows[0] == "id,X,Y,Z,residual_L_px,residual_R_px" + extra and rows[1].startswith("p0,")
         got = np.array([[float(x) for x in r.split(",")[1:4]] for r in rows[1:]])
         inside = fit_method(name, pts, image_size=(3026, 2166), **opts).reconstruct_points(pts)
         assert np.abs(got - inside).max() <= 1e-9 * np.abs(inside).max()
@@ -231,3 +232,21 @@ def test_python_dash_m_entry_point(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "stereocal", "calibrate", str(tmp_path / "none.csv"), *SIZE],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stderr.strip() == f"stereocal: error: {tmp_path / 'none.csv'}: file not found"
+
+
+def test_a_depth_level_held_out_as_a_test_set(tmp_path, capsys):
+    """Calibrate MyPTV on its two deeper levels and test on the top one, as users validate targets."""
+    pts = read_points_csv(REAL / "myptv_example" / "points.csv")
+    top = pts.world[:, 2] == 0
+    cal, test = tmp_path / "cal.csv", tmp_path / "test.csv"
+    write_points_csv(cal, pts.subset(~top))
+    write_points_csv(test, pts.subset(top))
+    out = tmp_path / "out.json"
+    code, text, _ = run(["calibrate", cal, "--image-size", 1280, 1024, "--test", test, "--methods",
+                         "linear,paper", "--orders", 2, 2, 2, 2, 2, 2, "--json", out], capsys)
+    assert code == 0
+    res = json.loads(out.read_text())
+    paper, linear = res["methods"]["paper"]["test"], res["methods"]["linear"]["test"]
+    assert paper["outside_calibrated_region"] > 100 and "outside_calibrated_region" not in linear
+    assert "lie outside the image region the calibration points cover" in text
+    assert linear["n"] == paper["n"] == int((top & (pts.seen.sum(axis=0) >= 2)).sum())

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from stereocal.correction import (PaperOptions, Scaling, central_points, design_condition, design_matrix,
+from stereocal.correction import (PaperCamera, PaperOptions, Scaling, central_points, design_condition, design_matrix,
                                   effective_n_central, fit_axis_polynomial, fit_paper_camera,
                                   monomial_exponents, n_terms)
 from stereocal.errors import IllConditionedError, InputError
@@ -179,3 +179,18 @@ def test_central_points_of_repeated_measurements_span_many_targets():
                                  orders=(4, 4))
     gap = np.abs(project(cam.M, d.test.world) - cam.correct(test)).mean()
     assert gap < 2 * np.abs(project(reference.M, d.test.world) - reference.correct(test)).mean()
+
+
+def test_outside_flags_pixels_beyond_the_calibrated_region(default_data):
+    d = default_data
+    cam = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=d.scenario.image_size)
+    assert not cam.outside(d.calibration.left).any() and not cam.outside(d.test.left).any()
+    lo, hi = d.calibration.left.min(axis=0), d.calibration.left.max(axis=0)
+    probes = np.array([lo - 5.0, hi + 5.0, (lo + hi) / 2])
+    assert cam.outside(probes).tolist() == [True, True, False]
+    vertex = cam.hull[0]
+    step = vertex - cam.hull.mean(axis=0)
+    just_out = vertex + 5.0 * step / np.linalg.norm(step)  # 5 px beyond a vertex of the hull
+    assert cam.outside(just_out[None]).all() and not cam.outside(just_out[None], margin=10.0).any()
+    again = PaperCamera.from_dict(cam.to_dict())
+    assert np.array_equal(again.outside(probes), cam.outside(probes))

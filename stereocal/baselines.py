@@ -54,7 +54,9 @@ OPENCV_STARTS = ("dlt_K", "centred_K", "dlt_camera")
 #: Condition number of the (column-scaled) stage-1 system above which the fit is refused.
 MAX_TSAI_CONDITION = 1e10
 
-_CV_CRITERIA_CALIB = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+# Stricter than OpenCV's default (30 iterations, machine epsilon); 200 iterations and 1e-12 gave
+# the same fits on every real and synthetic camera of the study at twice the cost on long lenses.
+_CV_CRITERIA_CALIB = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-10)
 _CV_CRITERIA_UNDISTORT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12)
 
 

@@ -238,7 +238,8 @@ def _per_camera(fit_camera: Callable, *, rotation: bool) -> Callable:
 
 #: The improved variant of notebook 07: the paper's method with the number of
 #: central points and the orders (up to 6) both chosen by cross-validation.
-IMPROVED_DEFAULTS = {"candidate_orders": (4, 5, 6), "candidate_n_central": (21, 50, 100, 200), "scope": "per-camera"}
+IMPROVED_DEFAULTS = {"candidate_orders": (4, 5, 6), "candidate_n_central": (21, 50, 100, 200), "scope": "per-camera",
+                     "min_points_per_term": 2.0}
 
 _PAPER_OPTIONS = {f.name for f in fields(PaperOptions)}
 _SELECTION_OPTIONS = {f.name for f in fields(OrderSelection)}
@@ -314,16 +315,4 @@ def method_fitter(name: str, *, image_size, truth=None, **options) -> Callable:
     def fit(points):
         return fit_method(name, points, image_size=image_size, truth=truth, **options)
 
-    return fit
-
-
-# TEMPORARY compatibility shims for tests/test_baselines.py while it is being reworked; removed below.
-def StereoModel(name, left, right, info=None):  # noqa: N802
-    return RigModel(name, (left, right))
-
-
-def per_camera_method(fit_camera):
-    def fit(points, *, image_size, **options):
-        model = _per_camera(fit_camera, rotation=False)(points, image_size=image_size, name="baseline", **options)
-        return model.left, model.right, {}
     return fit

@@ -17,12 +17,14 @@ from .io import study_path
 
 __all__ = ["save_figure", "use_study_style", "plot_rig_3d", "plot_distortion_field",
            "plot_residual_field", "plot_error_fields", "plot_order_heatmaps", "plot_signed_errors",
-           "plot_image_points", "plot_scan", "plot_residual_vs_radius", "plot_image_residuals", "METHOD_COLORS",
+           "plot_image_points", "plot_scan", "plot_residual_vs_radius", "plot_image_residuals", "plot_ratio_intervals",
+           "plot_ratio_heatmap",
+           "METHOD_COLORS",
            "METHOD_MARKERS", "METHOD_LABELS"]
 
 #: Okabe & Ito's colour-blind-safe palette, one colour per method (with distinct markers).
 METHOD_COLORS = {"linear": "#D55E00", "paper": "#0072B2", "paper_fixed": "#56B4E9", "tsai": "#E69F00",
-                 "tsai_full": "#000000", "opencv": "#009E73", "opencv_k1": "#56B4E9", "opencv_tilted": "#F0E442",
+                 "tsai_full": "#000000", "opencv": "#009E73", "opencv_k1": "#56B4E9", "opencv_tilted": "#882255",
                  "oracle": "#999999", "iterative": "#CC79A7", "improved": "#CC79A7"}
 METHOD_MARKERS = {"linear": "s", "paper": "o", "paper_fixed": "v", "tsai": "^", "tsai_full": "<", "opencv": "D",
                   "opencv_k1": "d", "opencv_tilted": "P", "oracle": "x", "iterative": ">", "improved": "*"}
@@ -41,14 +43,19 @@ def use_study_style() -> None:
     })
 
 
-def save_figure(fig, name: str, folder=None) -> list[Path]:
-    """Write ``figures/<name>.png`` and ``.svg`` without run-dependent metadata."""
+def save_figure(fig, name: str, folder=None, *, formats=("png", "svg")) -> list[Path]:
+    """Write ``figures/<name>.png`` and ``.svg`` without run-dependent metadata.
+
+    Figures drawn over photographs are better kept as PNG only (``formats=("png",)``):
+    an SVG would embed the picture as a bitmap anyway, several times larger.
+    """
     folder = Path(folder) if folder is not None else study_path("figures")
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+    meta = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+    for ext in formats:
         path = folder / f"{name}.{ext}"
-        fig.savefig(path, metadata=meta, bbox_inches="tight")
+        fig.savefig(path, metadata=meta[ext], bbox_inches="tight")
         paths.append(path)
     return paths
 
@@ -252,27 +259,107 @@ def plot_residual_vs_radius(pixels, residuals, center, *, ax=None, title=None, l
     return ax
 
 
-def plot_image_residuals(image, pixels, residuals: dict, *, scale: float, title: str, unit: str = "px"):
-    """The camera's image with its points and each model's residual vectors, one panel per model.
+def _nice_scale(x: float) -> float:
+    """The largest of 1, 2, 5 times a power of ten not above ``x``."""
+    power = 10.0 ** np.floor(np.log10(x))
+    return float(max(m for m in (1, 2, 5) if m * power <= x) * power)
 
-    ``residuals`` maps a label (a method name) to ``(N, 2)`` residuals at
-    ``pixels``; arrows are drawn ``scale`` times their length (said in each
-    panel's title) so that pixel-sized residuals are visible on a large image.
+
+def _thumbnail(image: np.ndarray, max_side: int = 480) -> np.ndarray:
+    """The image shrunk (area averaging) so that its larger side is at most ``max_side`` pixels."""
+    import cv2
+
+    factor = max(image.shape[:2]) / max_side
+    if factor <= 1:
+        return image
+    return cv2.resize(image, (round(image.shape[1] / factor), round(image.shape[0] / factor)),
+                      interpolation=cv2.INTER_AREA)
+
+
+def plot_image_residuals(views, *, title: str, unit: str = "px", arrow_fraction: float = 0.06):
+    """Each camera's image with its points and each model's residual vectors.
+
+    ``views`` is a list, one entry per camera, of ``(name, image, pixels,
+    residuals)`` with ``residuals`` mapping a method to ``(N, 2)`` residuals at
+    ``pixels`` and ``image`` a grey-level array or an image size ``(W, H)`` (no
+    picture). One row per camera, one column per method. Each panel draws its
+    arrows magnified by its own factor (in its title), chosen so that the 95th
+    percentile residual is about ``arrow_fraction`` of the image width.
     """
-    fig, axes = plt.subplots(1, len(residuals), figsize=(5.2 * len(residuals), 5.0), squeeze=False)
-    h, w = image.shape[:2]
-    for ax, (label, r) in zip(axes[0], residuals.items()):
-        ax.imshow(image, cmap="gray", extent=(-0.5, w - 0.5, h - 0.5, -0.5), alpha=0.55)
-        ax.scatter(pixels[:, 0], pixels[:, 1], s=4, c="#56B4E9", lw=0)
-        ax.quiver(pixels[:, 0], pixels[:, 1], r[:, 0], r[:, 1], color=METHOD_COLORS.get(label, "#D55E00"),
-                  angles="xy", scale_units="xy", scale=1.0 / scale, width=0.004)
-        rms = float(np.sqrt((np.asarray(r) ** 2).sum(axis=1).mean()))
-        ax.set_title(f"{METHOD_LABELS.get(label, label)}: RMS {rms:.2f} {unit}\n(arrows x{scale:g})", fontsize=10)
-        ax.set_xlim(-0.5, w - 0.5)
-        ax.set_ylim(h - 0.5, -0.5)
-        ax.set_xlabel("u (px)")
-        ax.grid(False)
-    axes[0][0].set_ylabel("v (px)")
+    n_methods = len(views[0][3])
+    fig, axes = plt.subplots(len(views), n_methods, figsize=(4.6 * n_methods, 4.2 * len(views)), squeeze=False)
+    for row, (name, image, pixels, residuals) in zip(axes, views):
+        picture = len(np.shape(image)) == 2
+        w, h = image.shape[1::-1] if picture else image
+        for ax, (label, r) in zip(row, residuals.items()):
+            if picture:
+                ax.imshow(_thumbnail(image), cmap="gray", extent=(-0.5, w - 0.5, h - 0.5, -0.5), alpha=0.5)
+            mag = np.linalg.norm(r, axis=1)
+            scale = _nice_scale(arrow_fraction * w / max(np.percentile(mag, 95), 1e-12))
+            # thousands of arrows: rasterised, so that the SVG stays small
+            ax.scatter(pixels[:, 0], pixels[:, 1], s=4, c="#56B4E9", lw=0, rasterized=True)
+            ax.quiver(pixels[:, 0], pixels[:, 1], r[:, 0], r[:, 1], color=METHOD_COLORS.get(label, "#D55E00"),
+                      angles="xy", scale_units="xy", scale=1.0 / scale, width=0.004, rasterized=True)
+            rms = float(np.sqrt((mag**2).mean()))
+            ax.set_title(f"camera {name}, {METHOD_LABELS.get(label, label)}\nRMS {rms:.2f} {unit} "
+                         f"(arrows x{scale:g})", fontsize=9)
+            ax.set_xlim(-0.5, w - 0.5)
+            ax.set_ylim(h - 0.5, -0.5)
+            ax.set_aspect("equal")
+            ax.set_xlabel("u (px)")
+            ax.set_ylabel("v (px)")
+            ax.grid(False)
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def plot_ratio_intervals(table, *, reference: str = "linear", title: str, ax=None):
+    """Held-out RMS of each method relative to ``reference``, per data set, with its 95 % interval.
+
+    ``table`` is :func:`stereocal.real.ratio_table` output. One row of the
+    figure per data set, one marker per method (colour and shape).
+    """
+    col = f"rms / {reference}"
+    sets = list(dict.fromkeys(table["data set"]))
+    methods = list(dict.fromkeys(table["method"]))
+    ax = ax or plt.subplots(figsize=(8.5, 1.1 + 0.75 * len(sets)))[1]
+    offsets = np.linspace(-0.32, 0.32, len(methods))
+    for off, m in zip(offsets, methods):
+        t = table[table["method"] == m].set_index("data set").reindex(sets)
+        y = np.arange(len(sets)) + off
+        ax.errorbar(t[col], y, xerr=[t[col] - t["95% low"], t["95% high"] - t[col]], fmt=METHOD_MARKERS.get(m, "o"),
+                    color=METHOD_COLORS.get(m), ms=5, capsize=2, lw=1, label=METHOD_LABELS.get(m, m))
+    ax.axvline(1.0, color="k", lw=0.8)
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(mpl.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
+    ax.set_yticks(range(len(sets)), sets)
+    ax.invert_yaxis()
+    ax.set_xlabel(f"held-out RMS error / {METHOD_LABELS.get(reference, reference)}'s (log scale; < 1 is better)")
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.25 - 0.05 * len(sets) ** 0), frameon=False)
+    return ax
+
+
+def plot_ratio_heatmap(table, *, label: str, title: str, vmin: float, vmax: float, log: bool = False, ax=None):
+    """A table of ratios as a heat map (rows: situations or data sets; columns: methods).
+
+    Colour-blind-safe sequential map (cividis), light for small ratios; each
+    cell carries its value, in black on light cells and white on dark ones.
+    Values beyond ``vmin``/``vmax`` get the end colours.
+    """
+    ax = ax or plt.subplots(figsize=(1.2 + 1.05 * table.shape[1], 0.9 + 0.5 * table.shape[0]))[1]
+    norm = mpl.colors.LogNorm(vmin, vmax) if log else mpl.colors.Normalize(vmin, vmax)
+    cmap = mpl.colormaps["cividis_r"]
+    im = ax.imshow(table.values, cmap=cmap, norm=norm, aspect="auto")
+    ax.grid(False)
+    ax.set_xticks(range(table.shape[1]), table.columns, rotation=30, ha="right")
+    ax.set_yticks(range(table.shape[0]), table.index)
+    for (i, j), v in np.ndenumerate(table.values):
+        if np.isfinite(v):
+            r, g, b, _ = cmap(norm(np.clip(v, vmin, vmax)))
+            light = 0.299 * r + 0.587 * g + 0.114 * b > 0.5
+            ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=9, color="k" if light else "w")
+    ax.figure.colorbar(im, ax=ax, label=label)
+    ax.set_title(title)
+    return ax

@@ -17,7 +17,9 @@ from .errors import DataFileError
 from .evaluation import paired_bootstrap
 from .io import read_image, read_points_csv, study_path
 
-__all__ = ["RealDataSet", "REAL_DATA_SETS", "report_frame", "bootstrap_table", "level_splits"]
+__all__ = ["RealDataSet", "REAL_DATA_SETS", "REAL_METHODS", "report_frame", "bootstrap_table", "level_splits",
+           "dataset_table", "diagnostics_table", "held_out_reports", "ratio_table", "split_report", "residual_views",
+           "verdicts", "comparison"]
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,7 @@ def report_frame(result: dict, *, key: str = "held_out") -> pd.DataFrame:
         s = e[key]
         row = {"method": name, "mean": s["mean"], "median": s["median"], "rms": s["rms"], "max": s["max"],
                "n": s["n"], "failed folds": s.get("failed_folds", 0)}
-        row.update({f"in-sample rms {c} (px)": v for c, v in e["reprojection_rms_px"].items()})
+        row["in-sample rms per camera (px)"] = " / ".join(f"{v:.3f}" for v in e["reprojection_rms_px"].values())
         row["orders"] = e["orders"] or ""
         row["flags"] = len(e["flags"])
         rows.append(row)
@@ -106,3 +108,140 @@ def level_splits(points, *, axis: int = 2) -> list[tuple[float, np.ndarray, np.n
         test = np.flatnonzero(values == level)
         out.append((float(level), np.setdiff1d(np.arange(len(points)), test), test))
     return out
+
+
+#: Every method of the study that runs on real data (no oracle: the truth is unknown).
+REAL_METHODS = ("linear", "paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted")
+
+
+def dataset_table(keys=None) -> pd.DataFrame:
+    """The data sets: cameras, points (seen by each camera), image size, lens and published reference."""
+    rows = []
+    for key in keys or REAL_DATA_SETS:
+        ds = REAL_DATA_SETS[key]
+        pts = ds.points()
+        rows.append({"data set": key, "cameras": pts.n_cameras, "points": len(pts),
+                     "seen per camera": "/".join(str(n) for n in pts.seen.sum(axis=1)),
+                     "image (px)": f"{ds.image_size[0]} x {ds.image_size[1]}", "lens": ds.lens,
+                     "published reference": ds.reference})
+    return pd.DataFrame(rows).set_index("data set")
+
+
+def diagnostics_table(keys=None) -> pd.DataFrame:
+    """Per data set and camera, what the linear model says: reprojection RMS, skew, principal point."""
+    from .report import linear_diagnostics
+
+    rows = []
+    for key in keys or REAL_DATA_SETS:
+        for d in linear_diagnostics(REAL_DATA_SETS[key].points()):
+            rows.append({"data set": key, "camera": d["camera"], "points": d["n_points"],
+                         "DLT rms (px)": d["rms_px"], "skew angle (deg)": d["skew_deg"],
+                         "principal point u0": d["principal_point"][0], "v0": d["principal_point"][1],
+                         "left-handed world": d["left_handed"]})
+    return pd.DataFrame(rows).set_index(["data set", "camera"])
+
+
+def held_out_reports(keys, *, methods=REAL_METHODS, folds=None, progress: bool = False) -> dict:
+    """:func:`~stereocal.report.calibration_report` of every method on each data set.
+
+    ``folds``: a number for every set, or a dict ``key -> folds`` (None: the
+    default, leave-one-out up to 100 points).
+    """
+    import warnings
+
+    from .report import calibration_report
+
+    out = {}
+    for key in keys:
+        ds = REAL_DATA_SETS[key]
+        k = folds.get(key) if isinstance(folds, dict) else folds
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out[key] = calibration_report(ds.points(), image_size=ds.image_size, methods=methods, folds=k,
+                                          source=key)
+        if progress:
+            print(f"{key}: {out[key]['evaluation']['scheme']} done", flush=True)
+    return out
+
+
+def ratio_table(reports: dict, *, reference: str = "linear", seed: int = 0) -> pd.DataFrame:
+    """Long table: per data set and method, the held-out RMS (its unit), and the ratio to
+    ``reference`` with its 95 % paired-bootstrap interval."""
+    frames = []
+    for key, result in reports.items():
+        stats = report_frame(result)
+        ratios = bootstrap_table(result, reference=reference, seed=seed)
+        t = ratios.join(stats[["rms", "n"]].rename(columns={"n": "n_points"}))
+        t["unit"] = "px" if result["unit"] == "px" else "mm"
+        frames.append(t.reset_index().assign(**{"data set": key}))
+    cols = ["data set", "method", "rms", "unit", f"rms / {reference}", "95% low", "95% high", "n_points"]
+    return pd.concat(frames, ignore_index=True)[cols]
+
+
+def split_report(key: str, train, test, *, methods=REAL_METHODS) -> pd.DataFrame:
+    """Every method calibrated on ``train`` (indices) and judged on the ``test`` points of a set."""
+    import warnings
+
+    from .report import calibration_report
+
+    ds = REAL_DATA_SETS[key]
+    pts = ds.points()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = calibration_report(pts.subset(train), image_size=ds.image_size, methods=methods,
+                                    test=pts.subset(test), source=key)
+    table = report_frame(result, key="test")
+    table["outside calibrated region"] = [result["methods"][m].get("test", {}).get("outside_calibrated_region", 0)
+                                          for m in table.index]
+    return table
+
+
+def residual_views(key: str, methods=("linear", "paper"), *, points=None) -> list:
+    """In-sample residuals of each method on each camera of a set, for
+    :func:`~stereocal.plots.plot_image_residuals`: ``(camera, image, pixels, {method: residuals})``.
+
+    Residuals are observed minus predicted pixels; for the paper's method in
+    the corrected image (:func:`~stereocal.evaluation.reprojection_residuals`).
+    """
+    import warnings
+
+    from .evaluation import reprojection_residuals
+    from .methods import fit_method
+
+    ds = REAL_DATA_SETS[key]
+    pts = points if points is not None else ds.points()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        models = {m: fit_method(m, pts, image_size=ds.image_size) for m in methods}
+    views = []
+    for c in range(pts.n_cameras):
+        world, uv = pts.view(c)
+        views.append((pts.names[c] or "1", ds.image(c) if ds.images else ds.image_size, uv,
+                      {m: reprojection_residuals(models[m].cameras[c], world, uv) for m in methods}))
+    return views
+
+
+def comparison(table: pd.DataFrame, method: str, reference: str) -> str:
+    """``"paper worse than linear (RMS ratio 1.08, 95% interval 1.02-1.13)"`` from a
+    :func:`bootstrap_table` against ``reference``: "better" or "worse" when the interval excludes
+    1, "indistinguishable from" otherwise."""
+    r = table.loc[method]
+    word = "better than" if r["95% high"] < 1 else "worse than" if r["95% low"] > 1 else "indistinguishable from"
+    return (f"{method} {word} {reference} (RMS ratio {r.iloc[0]:.2f}, 95% interval "
+            f"{r['95% low']:.2f}-{r['95% high']:.2f})")
+
+
+def verdicts(reports: dict) -> list[str]:
+    """One Markdown line per data set: the best linear-only method (paper or improved) and OpenCV
+    against the linear model, and the linear-only method against OpenCV, each with its interval."""
+    lines = []
+    for key, result in reports.items():
+        vs_linear = bootstrap_table(result, reference="linear")
+        vs_opencv = bootstrap_table(result, reference="opencv")
+        stats = report_frame(result)
+        best = min(("paper", "improved"), key=lambda m: stats.loc[m, "rms"])
+        unit = "px" if result["unit"] == "px" else "mm"
+        lines.append(f"- **{key}** (linear held-out RMS {stats.loc['linear', 'rms']:.3g} {unit}): "
+                     f"{comparison(vs_linear, best, 'linear')}; {comparison(vs_linear, 'opencv', 'linear')}; "
+                     f"{comparison(vs_opencv, best, 'opencv')}.")
+    return lines

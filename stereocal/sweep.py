@@ -42,7 +42,7 @@ import numpy as np
 import pandas as pd
 
 from .camera import project
-from .correction import PaperOptions, effective_n_central, fit_order_family, fit_paper_camera
+from .correction import PaperOptions, effective_n_central, fit_order_family, fit_paper_camera, n_terms
 from .errors import IllConditionedError, InputError
 from .evaluation import error_statistics, kfold_indices
 from .triangulation import triangulate
@@ -83,6 +83,13 @@ class OrderSelection:
     candidate_n_central : tuple of int, optional
         Also choose the number of central points of step 1 among these (by
         cross-validation; not in the paper, see notebook 07).
+    min_points_per_term : float
+        Candidate orders whose polynomial has more coefficients than the
+        smallest training set's points divided by this are not tried (the
+        candidates are lowered, with a warning, if none is left). 1 (the
+        paper's method) only refuses what cannot be fitted at all; the improved
+        variant asks for 2, because a polynomial that nearly interpolates its
+        points extrapolates wildly to the held-out points beyond them.
     """
 
     rule: str = "cv"
@@ -91,6 +98,7 @@ class OrderSelection:
     seed: int = 0
     scope: str = "auto"
     candidate_n_central: tuple | None = None
+    min_points_per_term: float = 1.0
 
     def __post_init__(self) -> None:
         if self.rule not in SELECTION_RULES:
@@ -104,6 +112,8 @@ class OrderSelection:
             object.__setattr__(self, "candidate_n_central", tuple(self.candidate_n_central))
         if isinstance(self.folds, bool) or int(self.folds) != self.folds or self.folds < 2:
             raise InputError(f"folds: expected an integer >= 2, got {self.folds!r}")
+        if not self.min_points_per_term >= 1:
+            raise InputError(f"min_points_per_term: expected a number >= 1, got {self.min_points_per_term!r}")
 
     def scope_for(self, n_cameras: int) -> str:
         if self.scope == "auto":
@@ -268,6 +278,25 @@ def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int
     return tuple(int(best[c]) for c in columns)
 
 
+def _affordable(candidate_orders, n_points: int, basis: str, per_term: float) -> list[int]:
+    """The candidates whose coefficient count times ``per_term`` fits in ``n_points``, lowered
+    (with a warning) until some do."""
+    orders = _check_orders(candidate_orders)
+    while True:
+        ok = [o for o in orders if n_terms(o, basis) * per_term <= n_points]
+        if ok or orders[0] == 0:
+            if ok != _check_orders(candidate_orders):
+                warnings.warn(f"candidate_orders: {_check_orders(candidate_orders)} need more than the {n_points} "
+                              f"training points at {per_term:g} point(s) per coefficient; trying {ok or orders}",
+                              stacklevel=4)
+            return ok or orders
+        orders = sorted({max(o - 1, 0) for o in orders})
+
+
+def _smallest_training_set(n: int, selection: OrderSelection) -> int:
+    return n - -(-n // selection.folds) if selection.rule == "cv" else n
+
+
 def _with_lowering(select, candidate_orders):
     """Run ``select(orders)``; if no combination can be fitted, lower the orders with a warning."""
     orders = _check_orders(candidate_orders)
@@ -317,7 +346,9 @@ def _choose_joint(points, image_size, options: PaperOptions, selection: OrderSel
             def table_of(orders):
                 return sweep_orders(points, image_size=image_size, options=opts, candidate_orders=orders,
                                     strict=False)
-        table, used = _with_lowering(table_of, selection.candidate_orders)
+        candidates = _affordable(selection.candidate_orders, _smallest_training_set(len(points), selection),
+                                 options.basis, selection.min_points_per_term)
+        table, used = _with_lowering(table_of, candidates)
         orders = select_orders(table)
         value = float(table.set_index(order_columns(points.names)).loc[orders, "rms_dist"])
         tried[str(n_central)] = {"orders": list(orders), "criterion_value": value, "candidate_orders": used,
@@ -342,10 +373,12 @@ def _choose_camera(world, image, image_size, options: PaperOptions, selection: O
     best, tried = None, {}
     for n_central in _n_central_candidates(n_train, options, selection):
         opts = replace(options, n_central=n_central)
+        candidates = _affordable(selection.candidate_orders, _smallest_training_set(len(world), replace(
+            selection, folds=folds)), options.basis, selection.min_points_per_term)
         table, used = _with_lowering(
             lambda orders: camera_order_table(world, image, image_size=image_size, options=opts,
                                               candidate_orders=orders, rule=selection.rule, folds=folds,
-                                              seed=selection.seed), selection.candidate_orders)
+                                              seed=selection.seed), candidates)
         orders = select_orders(table)
         value = float(table.set_index(["P", "Q"]).loc[orders, "rms_dist"])
         tried[str(n_central)] = {"orders": list(orders), "criterion_value_px": value, "candidate_orders": used}

@@ -1,4 +1,4 @@
-"""Shared fixtures and Hypothesis strategies: random but valid cameras and scenes."""
+"""Shared fixtures: the default scenario with and without noise and lens (helpers live in helpers.py)."""
 
 from __future__ import annotations
 
@@ -31,6 +31,3 @@ def pinhole_data():
     """The default rig with zero noise and zero distortion."""
     return generate(Scenario(noise_sigma=0.0, distortion_left=Distortion(), distortion_right=Distortion()))
 
-
-# Kept importable from here for older test files; new code imports from helpers.
-from helpers import random_camera, seeds, world_cloud  # noqa: E402,F401

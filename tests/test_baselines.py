@@ -1,6 +1,5 @@
 """Tsai's two-step calibration and the OpenCV reference (stereocal.baselines)."""
 
-import importlib.util
 import json
 import math
 from pathlib import Path
@@ -15,12 +14,11 @@ from stereocal.baselines import (OPENCV_STARTS, OpenCVCamera, TsaiCamera, fit_op
 from stereocal.camera import Camera, Intrinsics, project
 from stereocal.errors import DegenerateConfigurationError, InputError, StereocalError
 from stereocal.linear import decompose_projection, fit_dlt
-from stereocal.methods import StereoModel, fit_method, per_camera_method
+from stereocal.methods import RigModel, fit_method
 from stereocal.scene import PAPER_IMAGE_SIZE, paper_rig
 
-from conftest import random_camera, seeds, world_cloud
+from helpers import random_camera, seeds, world_cloud
 
-HAS_CORRECTION = importlib.util.find_spec("stereocal.correction") is not None
 MYPTV_POINTS = Path(__file__).resolve().parents[1] / "data" / "real" / "myptv_example" / "points.csv"
 
 
@@ -480,30 +478,20 @@ def test_opencv_from_dict_of_a_tilted_dict_without_tau(tilted_truth):
 # ------------------------------------------------- stereo reconstruction through methods
 
 
-def _finite_reconstruction(model: StereoModel, data) -> np.ndarray:
+def _finite_reconstruction(model: RigModel, data) -> np.ndarray:
     X = model.reconstruct_points(data.test)
     assert X.shape == (len(data.test), 3) and np.all(np.isfinite(X))
     return np.linalg.norm(model.reconstruct_points(data.test_true) - data.test.world, axis=1).mean()
 
 
-@pytest.mark.parametrize("fitter, options", [(fit_tsai_camera, {}), (fit_opencv_camera, {}),
-                                             (fit_opencv_camera, {"model": "k1"})])
-def test_per_camera_method_reconstructs(default_data, fitter, options):
-    d = default_data
-    left, right, info = per_camera_method(fitter)(d.calibration, image_size=d.scenario.image_size,
-                                                  **options)
-    error = _finite_reconstruction(StereoModel("baseline", left, right, info), d)
-    linear = fit_method("linear", d.calibration, image_size=d.scenario.image_size)
-    # calibration error alone (noise-free test pixels): far below the linear model's
-    assert error < 0.5 * _finite_reconstruction(linear, d)
-
-
-@pytest.mark.skipif(not HAS_CORRECTION, reason="stereocal.correction (needed by the registry) missing")
-@pytest.mark.parametrize("name", ["tsai", "opencv", "opencv_k1"])
+@pytest.mark.parametrize("name", ["tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted"])
 def test_fit_method_reconstructs(default_data, name, capsys):
     d = default_data
     model = fit_method(name, d.calibration, image_size=d.scenario.image_size)
-    assert model.name == name
-    _finite_reconstruction(model, d)
+    assert model.name == name and not model.notes
+    error = _finite_reconstruction(model, d)
+    linear = fit_method("linear", d.calibration, image_size=d.scenario.image_size)
+    # calibration error alone (noise-free test pixels): far below the linear model's
+    assert error < 0.5 * _finite_reconstruction(linear, d)
     json.dumps(model.to_dict())
     assert capsys.readouterr() == ("", "")

@@ -7,7 +7,7 @@ from stereocal.camera import (Camera, Distortion, Intrinsics, distort_pixels, pr
                               rotation_from_axis_angle, undistort_pixels)
 from stereocal.errors import ConvergenceError, InputError, StereocalError
 
-from conftest import random_camera, seeds, world_cloud
+from helpers import random_camera, seeds, world_cloud
 
 
 @settings(max_examples=40, deadline=None)

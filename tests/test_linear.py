@@ -7,7 +7,7 @@ from stereocal.errors import DegenerateConfigurationError, IllConditionedError, 
 from stereocal.camera import project as project_points
 from stereocal.linear import decompose_projection, fit_dlt, normalize_projection
 
-from conftest import random_camera, seeds, world_cloud
+from helpers import random_camera, seeds, world_cloud
 
 
 def same_up_to_scale(A, B):

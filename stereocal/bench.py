@@ -161,27 +161,19 @@ def method_calls(point_set: PointSet) -> dict:
     Everything outside these callables (the OpenCV intrinsic guess, the float32
     copies of the points) is preparation and is not timed.
     """
-    import cv2
-
-    from .baselines import _CV_CRITERIA_CALIB, fit_tsai_camera
+    from .baselines import calibrate_camera_call, fit_tsai_camera, opencv_guesses
     from .correction import fit_paper_camera
-    from .linear import decompose_projection, fit_dlt
+    from .linear import fit_dlt
     from .sweep import sweep_orders
 
     pts, size = point_set.points, point_set.image_size
     world, left = pts.world, pts.left
     # OpenCV needs an intrinsic guess for a 3-D rig; prepared here, outside the timing,
-    # exactly as fit_opencv_camera computes it.
-    K_guess = decompose_projection(fit_dlt(world, left), method="rq").K.copy()
-    K_guess[0, 1] = 0.0
-    obj = [world.reshape(-1, 1, 3).astype(np.float32)]
-    img = [left.reshape(-1, 1, 2).astype(np.float32)]
-    flags = cv2.CALIB_USE_INTRINSIC_GUESS
+    # exactly as fit_opencv_camera computes its first start.
+    K_guess = opencv_guesses(world, left, image_size=size)["dlt_K"]
 
     def opencv():
-        # calibrateCamera overwrites its camera matrix: start every run from the same guess.
-        return cv2.calibrateCamera(obj, img, size, K_guess.copy(), np.zeros(5), flags=flags,
-                                   criteria=_CV_CRITERIA_CALIB)
+        return calibrate_camera_call(world, left, size, K_guess)
 
     return {
         "linear": lambda: fit_dlt(world, left),

@@ -114,8 +114,8 @@ class Camera:
         return self.intrinsics.K
 
     @property
-    def P(self) -> np.ndarray:
-        """The 3x4 projection matrix ``M = K [R | t]`` of eq. (4), scaled so ``|m3| = 1``."""
+    def M(self) -> np.ndarray:
+        """The 3x4 projection matrix ``M = K [R | t]`` of eq. (4) (then ``|m3| = 1``)."""
         return projection_matrix(self.K, self.R, self.t)
 
     @property
@@ -141,18 +141,15 @@ class Camera:
         """Ideal (pinhole) pixels of observed pixels: the inverse of the lens model."""
         return undistort_pixels(pixels, self.K, self.distortion)
 
-    # The camera-model interface shared by every calibration method
-    # (:mod:`stereocal.methods`): a projection matrix and a map from observed
-    # to ideal pixels. A true camera is the oracle.
-    @property
-    def M(self) -> np.ndarray:
-        return self.P
-
+    # With M, the camera-model interface shared by every calibration method
+    # (:mod:`stereocal.methods`): a map from observed to ideal pixels. A true
+    # camera is the oracle.
     def correct(self, pixels) -> np.ndarray:
         return self.undistort(pixels)
 
     def to_dict(self) -> dict:
         return {
+            "model": "camera",
             "intrinsics": {"fx": self.intrinsics.fx, "fy": self.intrinsics.fy,
                            "cx": self.intrinsics.cx, "cy": self.intrinsics.cy},
             "R": self.R.tolist(),

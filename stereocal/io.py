@@ -18,13 +18,13 @@ from .errors import DataFileError
 from .points import MultiViewPoints
 
 __all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
-           "read_observations_csv", "write_columns_csv", "read_image",
+           "read_observations_csv", "write_columns_csv", "read_image", "read_csv_rows",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 
 
-def _read_rows(path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+def read_csv_rows(path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header and non-empty data rows ``(row number as an editor shows it, fields)`` of a CSV.
 
     A UTF-8 byte-order mark (spreadsheets write one) is accepted.
@@ -66,7 +66,7 @@ def read_table_csv(path, required: tuple[str, ...], *, allow_empty: tuple[str, .
     wrong number of fields, or a required field is not a finite number (an
     empty field of a column in ``allow_empty`` gives NaN).
     """
-    header, rows = _read_rows(path)
+    header, rows = read_csv_rows(path)
     missing = [c for c in required if c not in header]
     if missing:
         raise DataFileError(f"{path}: header lacks column(s) {', '.join(missing)}; found {','.join(header)}")
@@ -142,7 +142,7 @@ def read_points_csv(path) -> MultiViewPoints:
     point; an empty world coordinate, or half a pixel pair, is an error naming
     the row.
     """
-    header, rows = _read_rows(path)
+    header, rows = read_csv_rows(path)
     names = camera_names(header, path)
     pixel_columns = _pixel_columns(names)
     cols = read_table_csv(path, ("X", "Y", "Z") + pixel_columns, allow_empty=pixel_columns)
@@ -163,7 +163,7 @@ def _check_pairs(path, pixels, names, row_numbers) -> None:
 def read_observations_csv(path, names) -> tuple[list[np.ndarray], dict[str, list[str]]]:
     """Pixels ``u<name>, v<name>`` of the cameras ``names`` (empty pair: not seen) and every other
     column as text, to carry through (e.g. a point id)."""
-    header, rows = _read_rows(path)
+    header, rows = read_csv_rows(path)
     pixel_columns = _pixel_columns(names)
     cols = read_table_csv(path, pixel_columns, allow_empty=pixel_columns)
     pixels = [np.column_stack([cols[f"u{n}"], cols[f"v{n}"]]) for n in names]

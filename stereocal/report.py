@@ -233,7 +233,7 @@ def format_report(result: dict) -> list[str]:
             tail.append(f"{name}: {len(rows)} point(s) above the outlier threshold "
                         f"{e['outliers']['threshold']:.4g}: row(s) {', '.join(map(str, rows[:12]))}"
                         f"{' ...' if len(rows) > 12 else ''}")
-    lines.append(f"(rms <camera>: in-sample reprojection RMS in px; for paper/improved in the corrected image)")
+    lines.append("(rms <camera>: in-sample reprojection RMS in px; for paper/improved in the corrected image)")
     return lines + tail
 
 

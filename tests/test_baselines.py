@@ -103,7 +103,7 @@ def test_tsai_recovers_truth_at_zero_noise(clean_data, which, refine):
         assert fit.sx == pytest.approx(1.0, abs=1e-9)
     assert fit.refine == refine
     assert fit.rms < 1e-6
-    np.testing.assert_allclose(fit.M, pinhole.P, rtol=1e-6, atol=1e-6 * np.abs(pinhole.P).max())
+    np.testing.assert_allclose(fit.M, pinhole.M, rtol=1e-6, atol=1e-6 * np.abs(pinhole.M).max())
 
 
 @settings(max_examples=20, deadline=None)
@@ -307,7 +307,7 @@ def test_opencv_correct_matches_camera_undistort(clean_data):
     np.testing.assert_allclose(cam.correct(d.calibration.left), d.left.undistort(d.calibration.left),
                                atol=1e-6)
     np.testing.assert_allclose(cam.project(d.calibration.world), d.calibration.left, atol=1e-6)
-    np.testing.assert_allclose(cam.M, d.left.P, rtol=1e-12)
+    np.testing.assert_allclose(cam.M, d.left.M, rtol=1e-12)
     np.testing.assert_allclose(cam.as_camera().project(d.test.world), d.left.project(d.test.world))
 
 

@@ -51,8 +51,8 @@ def test_undistortion_of_the_default_rig_over_the_whole_image(default_data):
 def test_projection_matrix_is_K_R_t(default_data):
     cam = default_data.left
     w = default_data.calibration.world
-    assert np.allclose(project(cam.P, w), cam.project(w, distort=False), atol=1e-9)
-    assert np.isclose(np.linalg.norm(cam.P[2, :3]), 1.0)
+    assert np.allclose(project(cam.M, w), cam.project(w, distort=False), atol=1e-9)
+    assert np.isclose(np.linalg.norm(cam.M[2, :3]), 1.0)
 
 
 def test_rodrigues_matches_opencv():
@@ -63,7 +63,7 @@ def test_rodrigues_matches_opencv():
 def test_camera_dict_round_trip(default_data):
     cam = default_data.right
     back = Camera.from_dict(cam.to_dict())
-    assert np.array_equal(back.P, cam.P) and back.distortion == cam.distortion
+    assert np.array_equal(back.M, cam.M) and back.distortion == cam.distortion
 
 
 def test_bad_rotation_is_refused():

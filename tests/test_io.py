@@ -20,7 +20,7 @@ def test_scenario_round_trip(tmp_path, default_data):
     assert len(pts) == len(default_data.calibration)
     assert np.abs(pts.left - default_data.calibration.left).max() < 1e-6
     cams = read_cameras_json(paths[2])
-    assert np.allclose(cams["left"].P, default_data.left.P, rtol=1e-11)
+    assert np.allclose(cams["left"].M, default_data.left.M, rtol=1e-11)
     assert cams["right"].distortion == default_data.right.distortion or np.allclose(
         cams["right"].distortion.as_opencv(), default_data.right.distortion.as_opencv())
 

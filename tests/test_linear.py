@@ -20,7 +20,7 @@ def test_dlt_exact_at_zero_noise(pinhole_data, method):
     d = pinhole_data
     for cam, uv in ((d.left, d.calibration.left), (d.right, d.calibration.right)):
         M = fit_dlt(d.calibration.world, uv, formulation=method)
-        assert same_up_to_scale(M, cam.P) < 1e-9
+        assert same_up_to_scale(M, cam.M) < 1e-9
 
 
 def test_paper_formulation_fixes_m34(pinhole_data):
@@ -36,7 +36,7 @@ def test_dlt_exact_on_random_cameras(seed):
     world = world_cloud(rng, cam, 30)
     for method in ("m34", "normalized"):
         M = fit_dlt(world, cam.project(world, distort=False), formulation=method)
-        assert same_up_to_scale(M, cam.P) < 1e-9
+        assert same_up_to_scale(M, cam.M) < 1e-9
         # sign: the points are in front of the fitted camera
         assert np.all(world @ M[2, :3] + M[2, 3] > 0)
 
@@ -46,7 +46,7 @@ def test_dlt_exact_on_random_cameras(seed):
 def test_decompositions_agree_with_truth_and_opencv(seed):
     rng = np.random.default_rng(seed)
     cam = random_camera(rng)
-    M = -3.7 * cam.P  # any scale and sign
+    M = -3.7 * cam.M  # any scale and sign
     ref_K, ref_R, ref_C = cv2.decomposeProjectionMatrix(M)[:3]
     ref_K = ref_K / ref_K[2, 2]
     for method in ("closed_form", "rq"):

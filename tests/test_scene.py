@@ -14,7 +14,7 @@ def test_rig_follows_the_printed_values():
         assert abs(cam.t[2] - M[2, 3] / np.linalg.norm(M[2, :3])) < 1e-9
         assert 420 < np.linalg.norm(cam.center) < 440
         # the decomposition of our P gives back the printed intrinsics exactly
-        d = decompose_projection(cam.P)
+        d = decompose_projection(cam.M)
         assert np.allclose([d.fx, d.fy, d.cx, d.cy],
                            [cam.intrinsics.fx, cam.intrinsics.fy, cam.intrinsics.cx, cam.intrinsics.cy])
 

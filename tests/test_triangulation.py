@@ -12,14 +12,14 @@ from stereocal.triangulation import triangulate, triangulation_system
 @pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])
 def test_exact_at_zero_noise(pinhole_data, method):
     d = pinhole_data
-    X = triangulate([d.left.P, d.right.P], [d.calibration.left, d.calibration.right], method=method)
+    X = triangulate([d.left.M, d.right.M], [d.calibration.left, d.calibration.right], method=method)
     w = d.calibration.world
     assert np.abs(X - w).max() / np.abs(w).max() < 1e-9
 
 
 def test_agrees_with_opencv_on_noisy_points(default_data):
     d = default_data
-    Ml, Mr = 2.5 * d.left.P, -0.1 * d.right.P  # arbitrary scales: ours normalises
+    Ml, Mr = 2.5 * d.left.M, -0.1 * d.right.M  # arbitrary scales: ours normalises
     ours = triangulate([Ml, Mr], [d.calibration.left, d.calibration.right])
     ref = cv2.triangulatePoints(normalize_projection(Ml), normalize_projection(Mr),
                                 d.calibration.left.T, d.calibration.right.T)
@@ -34,7 +34,7 @@ def test_random_rigs_of_two_to_four_cameras(seed):
     cams = [random_camera(rng) for _ in range(int(rng.integers(2, 5)))]
     world = world_cloud(rng, cams[0], 40)
     assume(min(np.linalg.norm(a.center - b.center) for a in cams for b in cams if a is not b) > 50)
-    X = triangulate([c.P for c in cams], [c.project(world, distort=False) for c in cams])
+    X = triangulate([c.M for c in cams], [c.project(world, distort=False) for c in cams])
     assert np.abs(X - world).max() / np.abs(world).max() < 1e-7
 
 
@@ -42,7 +42,7 @@ def test_random_rigs_of_two_to_four_cameras(seed):
 def test_solution_minimises_its_own_cost(default_data, method):
     """No nearby point has a smaller residual of the stacked eq. (9) than the solution."""
     d = default_data
-    Ms = [d.left.P, d.right.P]
+    Ms = [d.left.M, d.right.M]
     pixels = [d.calibration.left[:30], d.calibration.right[:30]]
     X = triangulate(Ms, pixels, method=method)
     A, _ = triangulation_system(Ms, pixels)
@@ -66,8 +66,8 @@ def test_three_cameras_with_missing_views_use_the_cameras_that_see():
     pixels[2][:10] = np.nan  # camera 3 does not see the first ten points
     pixels[1][10:13] = np.nan  # camera 2 not the next three
     pixels[0][13], pixels[1][13] = np.nan, np.nan  # point 13: one camera only
-    X = triangulate([c.P for c in cams], pixels)
-    pair = triangulate([cams[0].P, cams[1].P], [pixels[0][:10], pixels[1][:10]])
+    X = triangulate([c.M for c in cams], pixels)
+    pair = triangulate([cams[0].M, cams[1].M], [pixels[0][:10], pixels[1][:10]])
     assert np.allclose(X[:10], pair, rtol=0, atol=1e-12)
     assert np.isnan(X[13]).all() and np.isfinite(np.delete(X, 13, axis=0)).all()
     assert np.abs(np.delete(X - world, 13, axis=0)).max() < 5.0
@@ -76,18 +76,18 @@ def test_three_cameras_with_missing_views_use_the_cameras_that_see():
 def test_mismatched_inputs_are_refused(default_data):
     d = default_data
     with pytest.raises(InputError, match=r"pixels\[1\]: expected shape \(5, 2\)"):
-        triangulate([d.left.P, d.right.P], [d.calibration.left[:5], d.calibration.right[:6]])
+        triangulate([d.left.M, d.right.M], [d.calibration.left[:5], d.calibration.right[:6]])
     with pytest.raises(InputError, match=r"Ms\[1\]: expected shape \(3, 4\)"):
-        triangulate([d.left.P, d.right.P[:, :3]], [d.calibration.left, d.calibration.right])
+        triangulate([d.left.M, d.right.M[:, :3]], [d.calibration.left, d.calibration.right])
     with pytest.raises(InputError, match="at least two cameras"):
-        triangulate([d.left.P], [d.calibration.left])
+        triangulate([d.left.M], [d.calibration.left])
     with pytest.raises(InputError, match="2 pixel arrays for 3"):
-        triangulate([d.left.P] * 3, [d.calibration.left] * 2)
+        triangulate([d.left.M] * 3, [d.calibration.left] * 2)
     with pytest.raises(InputError, match="method"):
-        triangulate([d.left.P, d.right.P], [d.calibration.left, d.calibration.right], method="svd")
+        triangulate([d.left.M, d.right.M], [d.calibration.left, d.calibration.right], method="svd")
 
 
 def test_coincident_cameras_are_refused(default_data):
     d = default_data
     with pytest.raises(DegenerateConfigurationError, match="same ray"):
-        triangulate([d.left.P, d.left.P], [d.calibration.left, d.calibration.left])
+        triangulate([d.left.M, d.left.M], [d.calibration.left, d.calibration.left])

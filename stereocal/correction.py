@@ -32,19 +32,25 @@ reports the condition number of its design matrix).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 
+import cv2
 import numpy as np
+import scipy.linalg
 
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
-from .linear import DLT_FORMULATIONS, MIN_DLT_POINTS, dlt_conditioning, fit_dlt, normalize_projection
-from .validation import as_image_size, as_matrix, as_points, check_same_length
+from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_conditioning, fit_dlt,
+                     hartley_transforms, normalize_projection, refit_dlt)
+from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
+                         check_not_coplanar, check_same_length)
 
 __all__ = [
     "BASES", "SCALINGS", "Scaling", "monomial_exponents", "n_terms", "design_matrix", "design_condition",
-    "AxisPolynomial", "fit_axis_polynomial", "ErrorModel", "PaperOptions", "PaperCamera", "central_points",
+    "AxisPolynomial", "fit_axis_polynomial", "fit_axis_polynomials", "design_from_exponents", "ErrorModel", "PaperOptions", "PaperCamera", "central_points",
     "effective_n_central", "OrderFamily", "fit_order_family", "fit_paper_camera", "MAX_CONDITION",
+    "check_calibration_points",
 ]
 
 BASES = ("tensor", "total")
@@ -99,10 +105,17 @@ def monomial_exponents(order: int, basis: str = "tensor") -> np.ndarray:
         raise InputError(f"basis: expected one of {BASES}, got {basis!r}")
     if int(order) != order or order < 0:
         raise InputError(f"order: must be a non-negative integer, got {order!r}")
+    return _exponents(int(order), basis)
+
+
+@functools.lru_cache(maxsize=None)
+def _exponents(order: int, basis: str) -> np.ndarray:
     pairs = [(i, k) for i in range(order + 1) for k in range(order + 1)
              if basis == "tensor" or i + k <= order]
     pairs.sort(key=lambda p: (p[0] + p[1], -p[0]))
-    return np.array(pairs, dtype=int)
+    out = np.array(pairs, dtype=int)
+    out.flags.writeable = False  # cached: shared by every caller
+    return out
 
 
 def n_terms(order: int, basis: str = "tensor") -> int:
@@ -110,12 +123,16 @@ def n_terms(order: int, basis: str = "tensor") -> int:
 
 
 def design_matrix(uv: np.ndarray, order: int, basis: str, scaling: Scaling) -> np.ndarray:
-    """Columns ``s^i t^k`` of the scaled pixels ``(s, t)`` for each term of eq. (7).
+    """Columns ``s^i t^k`` of the scaled pixels ``(s, t)`` for each term of eq. (7)."""
+    return design_from_exponents(scaling.apply(uv), monomial_exponents(order, basis))
+
+
+def design_from_exponents(st: np.ndarray, exps: np.ndarray) -> np.ndarray:
+    """Columns ``s^i t^k`` of already scaled pixels ``st`` for the exponents ``exps`` ``(T, 2)``.
 
     Vectorised: powers are computed once per variable and combined by indexing.
     """
-    st = scaling.apply(uv)
-    exps = monomial_exponents(order, basis)
+    order = int(exps.max()) if len(exps) else 0
     powers = np.empty((2, len(st), order + 1))  # by repeated products: cheaper than ** per power
     powers[:, :, 0] = 1.0
     for p in range(1, order + 1):
@@ -176,21 +193,75 @@ def fit_axis_polynomial(uv: np.ndarray, target: np.ndarray, order: int, *, basis
         If there are fewer points than coefficients, or the design matrix's
         condition number exceeds ``max_condition``.
     """
-    A = design_matrix(uv, order, basis, scaling)
-    if A.shape[0] < A.shape[1]:
-        raise IllConditionedError(
-            f"{name}: order {order} ({basis} basis) has {A.shape[1]} coefficients but only "
-            f"{A.shape[0]} points to fit them; lower the order or add points")
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
-    if not cond <= max_condition:
-        raise IllConditionedError(
-            f"{name}: the order-{order} design matrix has condition number {cond:.2e} > "
-            f"{max_condition:.0e}; the coefficients cannot be trusted (scale the coordinates or "
-            "lower the order)")
-    keep = s > s[0] * max(A.shape) * np.finfo(float).eps  # lstsq's default cut-off
-    coef = Vt[keep].T @ ((U[:, keep].T @ target) / s[keep])
-    return AxisPolynomial(int(order), basis, coef, scaling, cond)
+    fitted, failures = fit_axis_polynomials(uv, np.asarray(target, dtype=float)[:, None], [order], basis=basis,
+                                            scaling=scaling, max_condition=max_condition, names=(name,))
+    if failures:
+        raise IllConditionedError(failures[order])
+    return fitted[order][0]
+
+
+@functools.lru_cache(maxsize=None)
+def _graded(order: int, basis: str) -> tuple[np.ndarray, dict]:
+    """Exponents of ``order`` ordered so that every lower order's terms come first, and, for every
+    order up to it, the positions of its terms (in :func:`monomial_exponents` order) among them."""
+    exps = monomial_exponents(order, basis)
+    key = exps.max(axis=1) if basis == "tensor" else exps.sum(axis=1)
+    graded = exps[np.lexsort((-exps[:, 0], exps.sum(axis=1), key))]
+    graded.flags.writeable = False
+    index = {tuple(e): k for k, e in enumerate(graded.tolist())}
+    positions = {p: np.array([index[tuple(e)] for e in monomial_exponents(p, basis).tolist()])
+                 for p in range(order + 1)}
+    return graded, positions
+
+
+def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: str = "tensor",
+                         scaling: Scaling = Scaling(), max_condition: float = MAX_CONDITION,
+                         names=("delta",)) -> tuple[dict, dict]:
+    """Least-squares fits of eq. (7) to each column of ``targets`` at every order, from one factorisation.
+
+    The terms of the largest order are ordered so that each lower order's come
+    first (:func:`_graded`); one QR decomposition of that design matrix gives
+    every order's least squares (its leading triangular block) and its exact
+    condition number (the singular values of that block), for all targets at
+    once. Where the condition number is so large that a pseudo-inverse would
+    truncate singular values (only with ``max_condition`` raised beyond about
+    1e13), the order is fitted by SVD as ``numpy.linalg.lstsq`` does.
+
+    Returns
+    -------
+    fitted : dict
+        Order -> one :class:`AxisPolynomial` per column of ``targets``.
+    failures : dict
+        Order -> why it cannot be fitted (fewer points than coefficients, or a
+        condition number above ``max_condition``).
+    """
+    orders = sorted(set(int(o) for o in orders))
+    top, positions = _graded(orders[-1], basis)
+    A = design_from_exponents(scaling.apply(uv), top)
+    Q, R = np.linalg.qr(A)
+    qt = Q.T @ targets
+    fitted, failures = {}, {}
+    for order in orders:
+        p = n_terms(order, basis)
+        if len(uv) < p:
+            failures[order] = (f"{names[0]}: order {order} ({basis} basis) has {p} coefficients but only "
+                               f"{len(uv)} points to fit them; lower the order or add points")
+            continue
+        s = np.linalg.svd(R[:p, :p], compute_uv=False)
+        cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+        if not cond <= max_condition:
+            failures[order] = (f"{names[0]}: the order-{order} design matrix has condition number {cond:.2e} > "
+                               f"{max_condition:.0e}; the coefficients cannot be trusted (scale the coordinates "
+                               "or lower the order)")
+            continue
+        if cond * max(len(uv), p) * np.finfo(float).eps < 1:
+            coef = scipy.linalg.solve_triangular(R[:p, :p], qt[:p])[positions[order]]
+        else:
+            exps = monomial_exponents(order, basis)
+            coef = np.linalg.lstsq(design_from_exponents(scaling.apply(uv), exps), targets, rcond=None)[0]
+        fitted[order] = [AxisPolynomial(order, basis, coef[:, k].copy(), scaling, cond)
+                         for k in range(targets.shape[1])]
+    return fitted, failures
 
 
 @dataclass(frozen=True, eq=False)
@@ -391,10 +462,12 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
     if world is None or n >= len(order):
         return np.sort(order[:n])
 
+    rig = hartley_transforms(world, image)
+
     def well_posed(k: int) -> bool:
         sub = order[:k]
         return (dlt_conditioning(world[sub], image[sub]) >= min_conditioning
-                and dlt_conditioning(world[sub], image[sub], normalize_like=(world, image)) >= min_rig_conditioning)
+                and dlt_conditioning(world[sub], image[sub], normalize_like=rig) >= min_rig_conditioning)
 
     lo, hi = n, n  # lo fails (or is the start), hi is the candidate
     while not well_posed(hi):
@@ -443,6 +516,25 @@ class OrderFamily:
     M: dict
     failures: dict = field(default_factory=dict)
 
+    def errors_at(self, uv: np.ndarray) -> tuple[dict, dict]:
+        """``delta_u`` of every fitted P and ``delta_v`` of every fitted Q at the pixels ``uv`` (N, 2).
+
+        One design matrix of the highest order serves every order (its terms
+        graded so that each lower order's come first); ``uv`` must be a valid
+        float array (no check: this runs inside the sweep's loops).
+        """
+        polys = [*self.du.values(), *self.dv.values()]
+        if not polys:
+            return {}, {}
+        exps, positions = _graded(max(poly.order for poly in polys), polys[0].basis)
+        coef = np.zeros((len(exps), len(polys)))
+        for j, poly in enumerate(polys):
+            coef[positions[poly.order], j] = poly.coef
+        values = design_from_exponents(polys[0].scaling.apply(uv), exps) @ coef
+        n_u = len(self.du)
+        return ({o: values[:, j] for j, o in enumerate(self.du)},
+                {o: values[:, n_u + j] for j, o in enumerate(self.dv)})
+
     def camera(self, P: int, Q: int, iterations: int = 1) -> PaperCamera:
         """The :class:`PaperCamera` of orders ``(P, Q)``."""
         if (P, Q) not in self.M:
@@ -453,41 +545,72 @@ class OrderFamily:
 
 
 def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, options: PaperOptions = PaperOptions(),
-                     strict: bool = True, initial=None) -> OrderFamily:
+                     strict: bool = True, initial=None, checked: bool = True) -> OrderFamily:
     """Steps 1-3 of Section 4 for every order in ``orders_u`` x ``orders_v`` (one camera).
 
     ``initial = (M_initial, central)`` replaces step 1 (used by the iterated
     variant). With ``strict=False`` an order that cannot be fitted is recorded
-    in ``failures`` instead of raising.
+    in ``failures`` instead of raising. ``checked=False`` skips the checks of
+    the points (duplicates, coplanarity, spread of the pixels) for callers that
+    made them once, at their entry, before looping over subsets (the
+    cross-validation folds): the central points' conditioning is still tested.
     """
     world = as_points(world, "world", 3, min_count=MIN_DLT_POINTS)
     image = as_points(image, "image", 2, min_count=MIN_DLT_POINTS)
     check_same_length(world=world, image=image)
+    if checked:
+        check_calibration_points(world, image)
     image_size = None if image_size is None else as_image_size(image_size)
     if initial is None:
         n = effective_n_central(len(world), options.n_central)
         central = central_points(image, n, _center_of(image_size, image), world)
-        M_initial = fit_dlt(world[central], image[central], formulation=options.dlt)
+        M_initial = _central_fit(world[central], image[central], options.dlt, every_point=len(central) == len(world))
     else:
         M_initial, central = initial
     error = project(M_initial, world) - image  # eq. (6): delta = ideal - observed
     sc = Scaling.make(options.scaling, image_size, image)
-    failures: dict = {}
-    fitted = ({}, {})
-    for axis, orders in ((0, orders_u), (1, orders_v)):
-        for order in orders:
-            try:
-                fitted[axis][order] = fit_axis_polynomial(image, error[:, axis], order, basis=options.basis,
-                                                          scaling=sc, max_condition=options.max_condition,
-                                                          name=f"delta_{'uv'[axis]}")
-            except IllConditionedError as exc:
-                if strict:
-                    raise
-                failures[("uv"[axis], order)] = str(exc)
-    du, dv = fitted
-    Ms = {(P, Q): fit_dlt(world, image + np.column_stack([du[P](image), dv[Q](image)]), formulation=options.dlt)
-          for P in orders_u for Q in orders_v if P in du and Q in dv}
-    return OrderFamily(M_initial, central, du, dv, Ms, failures)
+    fitted, failed = fit_axis_polynomials(image, error, set(orders_u) | set(orders_v), basis=options.basis,
+                                          scaling=sc, max_condition=options.max_condition,
+                                          names=("delta_u/delta_v",))
+    if failed and strict and (set(failed) & (set(orders_u) | set(orders_v))):
+        raise IllConditionedError(next(iter(failed.values())))
+    du = {o: fitted[o][0] for o in orders_u if o in fitted}
+    dv = {o: fitted[o][1] for o in orders_v if o in fitted}
+    failures = {(axis, o): msg for o, msg in failed.items() for axis, orders in (("u", orders_u), ("v", orders_v))
+                if o in orders}
+    family = OrderFamily(M_initial, central, du, dv, {}, failures)
+    at_u, at_v = family.errors_at(image)
+    pairs = [(P, Q) for P in orders_u for Q in orders_v if P in du and Q in dv]
+    if pairs:
+        corrected = np.stack([image + np.column_stack([at_u[P], at_v[Q]]) for P, Q in pairs])
+        family.M.update(zip(pairs, refit_dlt(world, corrected, formulation=options.dlt)))
+    return family
+
+
+def check_calibration_points(world: np.ndarray, image: np.ndarray) -> None:
+    """The checks of :func:`~stereocal.linear.fit_dlt` on a camera's calibration points: no duplicated
+    world point, not coplanar, pixels not all identical or collinear."""
+    check_duplicates(world, "world")
+    check_not_coplanar(world, "world")
+    check_image_spread(image, "image")
+
+
+def _central_fit(world: np.ndarray, image: np.ndarray, formulation: str, *, every_point: bool) -> np.ndarray:
+    """The linear model of the central points (step 1).
+
+    :func:`central_points` has tested their conditioning; their checks were made
+    on the whole set, so the fit goes straight to the normalised normal
+    equations (:func:`~stereocal.linear.refit_dlt`), with the origin-depth test
+    of ``m34 = 1``. Unless every point had to be taken (no central set was
+    well-posed): then :func:`~stereocal.linear.fit_dlt` says why.
+    """
+    if every_point:
+        return fit_dlt(world, image, formulation=formulation)
+    normalized = refit_dlt(world, image[None], formulation="normalized")[0]
+    if formulation == "normalized":
+        return normalized
+    check_origin_depth(world, normalized)
+    return refit_dlt(world, image[None], formulation=formulation)[0]
 
 
 def fit_paper_camera(world, image, *, image_size=None, orders=(3, 2),
@@ -527,10 +650,9 @@ def fit_paper_camera(world, image, *, image_size=None, orders=(3, 2),
 
 
 def _convex_hull(pixels: np.ndarray) -> np.ndarray:
-    """Counter-clockwise vertices of the convex hull of the pixels (scipy's Qhull)."""
-    from scipy.spatial import ConvexHull
-
-    return pixels[ConvexHull(pixels).vertices]
+    """Counter-clockwise vertices of the convex hull of the pixels (``cv2.convexHull``, y up)."""
+    index = cv2.convexHull(pixels.astype(np.float32), clockwise=False, returnPoints=False).ravel()
+    return pixels[index]
 
 
 def _order_pair(orders) -> tuple[int, int]:

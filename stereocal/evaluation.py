@@ -44,19 +44,29 @@ def error_statistics(estimated, truth) -> dict:
     ``median_dist``, ``rms_dist``, ``max_dist`` of the distances and ``mean_abs``
     (mean absolute per-axis error). Rows with NaN (points that could not be
     reconstructed) are left out.
+
+    A batch of error sets ``(..., N, dim)`` (the order sweep's combinations)
+    gives arrays over the batch; a row is then left out if it has NaN in any
+    set of the batch.
     """
     e = np.asarray(estimated, dtype=float) - np.asarray(truth, dtype=float)
-    e = e[np.isfinite(e).all(axis=1)]
-    axes = "XYZ" if e.shape[1] == 3 else "uv"
+    finite = np.isfinite(e).all(axis=tuple(range(e.ndim - 2)) + (e.ndim - 1,))
+    if not finite.all():
+        e = e[..., finite, :]
+    axes = "XYZ" if e.shape[-1] == 3 else "uv"
+    by_axis = np.ascontiguousarray(np.moveaxis(e, -1, -2))  # (..., dim, N): reductions along contiguous rows
+    mean = by_axis.mean(axis=-1)
+    square = by_axis * by_axis
+    var = ((by_axis - mean[..., None]) ** 2).mean(axis=-1)
     out = {}
     for j, a in enumerate(axes):
-        out[f"mean_{a}"] = float(e[:, j].mean())
-        out[f"var_{a}"] = float(e[:, j].var())
-        out[f"rms_{a}"] = float(np.sqrt((e[:, j] ** 2).mean()))
-    stats = distance_statistics(np.linalg.norm(e, axis=1))
-    out.update({f"{k}_dist": stats[k] for k in ("mean", "median", "rms", "max")})
-    out["mean_abs"] = float(np.abs(e).mean())
-    return out
+        out[f"mean_{a}"], out[f"var_{a}"] = mean[..., j], var[..., j]
+        out[f"rms_{a}"] = np.sqrt(square[..., j, :].mean(axis=-1))
+    d2 = square.sum(axis=-2)
+    d = np.sqrt(d2)
+    out.update(mean_dist=d.mean(axis=-1), median_dist=np.median(d, axis=-1), rms_dist=np.sqrt(d2.mean(axis=-1)),
+               max_dist=d.max(axis=-1), mean_abs=np.abs(by_axis).mean(axis=(-2, -1)))
+    return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in out.items()}
 
 
 def kfold_indices(n: int, folds: int, seed: int) -> list[np.ndarray]:

@@ -19,8 +19,8 @@ from .scene import Scenario, SyntheticStereo, cube_points, generate, observe_poi
 from .evaluation import error_statistics
 
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
-           "scenario_with", "scan", "summarise_scan", "fit_methods", "PAPER_FIG4", "fig4_summary",
-           "fig4_verdict", "scan_options", "extrapolation_split", "off_surface_split", "scan_transform",
+           "scenario_with", "scan", "summarise_scan", "fit_methods", "scan_options", "extrapolation_split",
+           "off_surface_split", "scan_transform",
            "monte_carlo_seeds", "monte_carlo_tag", "selection_bias", "summarise_selection_bias"]
 
 #: label -> (method name, options)
@@ -116,74 +116,6 @@ def fit_methods(data: SyntheticStereo, methods=DEFAULT_METHODS, *, quiet: bool =
         for label, (name, options) in normalise_methods(methods).items():
             out[label] = fit_method(name, data.calibration, image_size=data.scenario.image_size,
                                     truth=(data.left, data.right), **options)
-    return out
-
-
-#: The paper's Fig. 4 statistics (Section 4, step 4), in mm.
-PAPER_FIG4 = {
-    "linear": {"min": 0.0, "max": 3.0, "mean": 1.8684, "note": "absolute error 0 to 3 mm, mostly too large"},
-    "paper": {"min": -1.0, "max": 1.0, "mean": -0.546e-3, "note": "within -1.0 to 1.0 mm"},
-}
-
-
-def fig4_summary(errors: Mapping[str, np.ndarray]) -> pd.DataFrame:
-    """Per-axis error statistics in the paper's terms, one row per method (mm).
-
-    Pools the X, Y and Z errors of all points (the paper's Fig. 4 plots
-    coordinates): signed mean, mean absolute, min, max, the share of coordinates
-    reconstructed too large (error > 0), and the mean and RMS 3-D distance.
-    """
-    rows = []
-    for label, e in errors.items():
-        e = np.asarray(e)
-        flat = e.ravel()
-        d = np.linalg.norm(e, axis=1)
-        rows.append({"method": label, "signed mean": flat.mean(),
-                     "SE of mean": flat.std(ddof=1) / np.sqrt(flat.size), "mean |e|": np.abs(flat).mean(),
-                     "min": flat.min(), "max": flat.max(), "share too large": (flat > 0).mean(),
-                     "mean 3-D": d.mean(), "RMS 3-D": np.sqrt((d**2).mean())})
-    return pd.DataFrame(rows).set_index("method")
-
-
-def fig4_verdict(summary: pd.DataFrame, *, linear: str = "linear", corrected: str = "paper",
-                 tsai: str = "tsai", printed_orders: str | None = None) -> list[str]:
-    """The paper's Fig. 4 claims checked against ``summary`` (:func:`fig4_summary`), as sentences.
-
-    The linear model's mean error is matched *by construction* (the study's
-    lens is chosen so that the linear mean 3-D distance is near 1.87 mm); the
-    line says so. A signed mean is judged against its standard error: the
-    paper's -0.546 um is indistinguishable from zero at the sample size of Fig. 4.
-    """
-    lin, cor = summary.loc[linear], summary.loc[corrected]
-
-    def yes(ok):
-        return "REPRODUCES" if ok else "DOES NOT REPRODUCE"
-
-    out = [
-        f"[{yes(lin['share too large'] > 0.7)}] linear: 'most reconstructed coordinates too large': "
-        f"{lin['share too large']:.0%} of coordinates are too large here",
-        f"[SET BY THE LENS CHOICE] linear: mean error 1.8684 mm: mean 3-D distance {lin['mean 3-D']:.4f} mm "
-        f"(the lens was chosen for it); read per coordinate, mean |e| is {lin['mean |e|']:.4f} mm and the "
-        f"signed mean {lin['signed mean']:.4f} mm",
-        f"[{yes(max(abs(lin['min']), abs(lin['max'])) <= 3.0)}] linear: absolute errors within 0 to 3 mm: "
-        f"range {lin['min']:.3f} to {lin['max']:.3f} mm",
-        f"[{yes(max(abs(cor['min']), abs(cor['max'])) <= 1.0)}] corrected: errors within -1.0 to 1.0 mm: "
-        f"range {cor['min']:.3f} to {cor['max']:.3f} mm",
-        f"[{yes(abs(cor['signed mean']) < 2 * cor['SE of mean'])}] corrected: mean -0.546 um, i.e. zero: "
-        f"{1000 * cor['signed mean']:.1f} um here, standard error {1000 * cor['SE of mean']:.1f} um "
-        "(a sub-micrometre mean cannot be resolved at this sample size)",
-        f"[{yes(cor['mean 3-D'] < lin['mean 3-D'])}] corrected better than linear: mean 3-D error "
-        f"{cor['mean 3-D']:.4f} vs {lin['mean 3-D']:.4f} mm ({lin['mean 3-D'] / cor['mean 3-D']:.1f}x smaller)",
-    ]
-    if printed_orders and printed_orders in summary.index:
-        po = summary.loc[printed_orders]
-        out.append(f"[{yes(max(abs(po['min']), abs(po['max'])) <= 1.0)}] corrected with the paper's printed "
-                   f"orders (3/2, 3/3): range {po['min']:.3f} to {po['max']:.3f} mm, mean 3-D error "
-                   f"{po['mean 3-D']:.4f} mm ({lin['mean 3-D'] / po['mean 3-D']:.1f}x smaller than linear)")
-    if tsai in summary.index:
-        ts = summary.loc[tsai]
-        out.append(f"[{yes(cor['mean 3-D'] < ts['mean 3-D'])}] corrected better than two-step Tsai: "
-                   f"{cor['mean 3-D']:.4f} vs {ts['mean 3-D']:.4f} mm")
     return out
 
 

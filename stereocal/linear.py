@@ -27,7 +27,8 @@ from .validation import (as_matrix, as_points, check_duplicates, check_image_spr
                          check_not_coplanar, check_same_length)
 
 __all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition",
-           "decompose_projection", "normalize_projection", "skew_angle_deg", "left_handed", "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
+           "decompose_projection", "normalize_projection", "skew_angle_deg", "left_handed", "refit_dlt",
+           "hartley_transforms", "check_origin_depth", "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
 
 MIN_DLT_POINTS = 6
 #: ``"normalized"``: Hartley's normalised homogeneous DLT; ``"m34"``: the paper's eq. (5) with ``m34 = 1``.
@@ -68,6 +69,11 @@ def _similarity(points: np.ndarray) -> np.ndarray:
     return T
 
 
+def hartley_transforms(world: np.ndarray, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hartley's normalising similarities ``(Tw, Ti)`` of world points and pixels (H&Z Sec. 4.4)."""
+    return _similarity(world), _similarity(image)
+
+
 def dlt_conditioning(world: np.ndarray, image: np.ndarray, *, normalize_like=None) -> float:
     """Inverse condition of the normalised DLT: ``sigma_11 / sigma_1`` of its 2N x 12 system.
 
@@ -75,14 +81,13 @@ def dlt_conditioning(world: np.ndarray, image: np.ndarray, *, normalize_like=Non
     where M is not determined; the larger, the better M is determined. The
     smallest singular value (``sigma_12``) is the fit residual and is excluded.
 
-    ``normalize_like = (world_ref, image_ref)`` takes Hartley's normalisation
-    from a reference set (typically all the calibration points) instead of
-    from these points: the conditioning is then judged at the scale of the
-    reference, so that a tiny cluster of points (however well spread at its own
-    scale) comes out ill-conditioned.
+    ``normalize_like`` takes Hartley's normalisation from a reference set
+    (typically all the calibration points) instead of from these points: its
+    transforms ``(Tw, Ti)`` (:func:`hartley_transforms`). The conditioning is
+    then judged at the scale of the reference, so that a tiny cluster of
+    points (however well spread at its own scale) comes out ill-conditioned.
     """
-    ref_world, ref_image = (world, image) if normalize_like is None else normalize_like
-    Tw, Ti = _similarity(ref_world), _similarity(ref_image)
+    Tw, Ti = hartley_transforms(world, image) if normalize_like is None else normalize_like
     A = dlt_design_matrix(world @ Tw[:3, :3].T + Tw[:3, 3], image @ Ti[:2, :2].T + Ti[:2, 2])
     s = np.linalg.svd(A, compute_uv=False)
     return float(s[-2] / s[0])
@@ -146,39 +151,88 @@ def fit_dlt(world, image, *, formulation: str = "normalized") -> np.ndarray:
     check_duplicates(world, "world")
     check_not_coplanar(world, "world")
     check_image_spread(image, "image")
-
     # Conditioning is judged on the normalised system whatever the method, so that
     # the refusal does not depend on the units of the caller's data.
+    M_normalized = _normalized_dlt(world, image)
+    if formulation == "normalized":
+        return _orient(M_normalized, world)
+    check_origin_depth(world, M_normalized)
+    A = dlt_design_matrix(world, image)
+    m, *_ = np.linalg.lstsq(A[:, :11], -A[:, 11], rcond=None)
+    return _orient(np.append(m, 1.0).reshape(3, 4), world)  # the 11 unknowns of eq. (5) and m34 = 1
+
+
+def refit_dlt(world: np.ndarray, images: np.ndarray, *, formulation: str = "normalized") -> np.ndarray:
+    """The DLT of the same world points for a stack of pixel sets: ``(K, 3, 4)`` from ``images (K, N, 2)``.
+
+    For the refits of the paper's method (eq. 8): the world points were
+    checked by the fit at the method's entry and the pixels only moved by the
+    correction, so nothing is checked again. Both formulations are solved in
+    Hartley's normalised coordinates through the 12x12 normal matrices of the
+    stack, in one batch: the smallest eigenvector for ``"normalized"``; for
+    ``"m34"`` the least squares with ``m34 = 1``, which in normalised
+    coordinates is a linear constraint ``c . m = 1`` (every equation's residual
+    scales by the same image factor, so the two problems have the same
+    solution), ``m = N^-1 c / (c . N^-1 c)``.
+    """
+    images = np.asarray(images, dtype=float)
+    Tw = _similarity(world)
+    Xh = np.column_stack([world @ Tw[:3, :3].T + Tw[:3, 3], np.ones(len(world))])
+    centroid = images.mean(axis=1, keepdims=True)
+    scale = np.sqrt(2.0) / np.linalg.norm(images - centroid, axis=2).mean(axis=1)
+    im = (images - centroid) * scale[:, None, None]
+    # N = A^T A of the 2N x 12 system, by blocks: no design matrix is formed. With
+    # G(w) = sum_i w_i Xh_i Xh_i^T: N = [[G(1), 0, -G(u)], [0, G(1), -G(v)], [-G(u), -G(v), G(u^2 + v^2)]].
+    gram = Xh.T @ Xh
+    weights = np.stack([im[:, :, 0], im[:, :, 1], (im * im).sum(axis=2)], axis=1)  # (K, 3, N)
+    weighted = np.swapaxes(weights[..., None] * Xh, -1, -2) @ Xh  # (K, 3, 4, 4)
+    N = np.zeros((len(images), 12, 12))
+    N[:, 0:4, 0:4] = N[:, 4:8, 4:8] = gram
+    N[:, 0:4, 8:12] = N[:, 8:12, 0:4] = -weighted[:, 0]
+    N[:, 4:8, 8:12] = N[:, 8:12, 4:8] = -weighted[:, 1]
+    N[:, 8:12, 8:12] = weighted[:, 2]
+    if formulation == "normalized":
+        m = np.linalg.eigh(N)[1][:, :, 0]
+    else:
+        c = np.zeros(12)
+        c[8:12] = Tw[:, 3]  # m34 of the caller's M is m3 of the normalised one times Tw's last column
+        y = np.linalg.solve(N, np.broadcast_to(c, (len(images), 12))[..., None])[..., 0]
+        m = y / (y @ c)[:, None]
+    Ti_inv = np.zeros((len(images), 3, 3))
+    Ti_inv[:, 0, 0] = Ti_inv[:, 1, 1] = 1.0 / scale
+    Ti_inv[:, :2, 2] = centroid[:, 0, :]
+    Ti_inv[:, 2, 2] = 1.0
+    M = Ti_inv @ m.reshape(-1, 3, 4) @ Tw
+    if formulation == "normalized":
+        M = M / np.linalg.norm(M[:, 2, :3], axis=1)[:, None, None]
+    depth = world @ M[:, 2, :3].transpose() + M[:, 2, 3]  # (N, K): as _orient, for the whole stack
+    return np.where((np.sign(depth).sum(axis=0) < 0)[:, None, None], -M, M)
+
+
+def _normalized_dlt(world: np.ndarray, image: np.ndarray) -> np.ndarray:
+    """Hartley's normalised DLT, scaled to ``|m3| = 1``; refuses a null space of dimension > 1."""
     Tw, Ti = _similarity(world), _similarity(image)
-    wn = world @ Tw[:3, :3].T + Tw[:3, 3]
-    im = image @ Ti[:2, :2].T + Ti[:2, 2]
-    A = dlt_design_matrix(wn, im)
+    A = dlt_design_matrix(world @ Tw[:3, :3].T + Tw[:3, 3], image @ Ti[:2, :2].T + Ti[:2, 2])
     _, s, vt = np.linalg.svd(A, full_matrices=False)
     if s[-2] <= s[0] / MAX_DLT_CONDITION:
         raise IllConditionedError(
             "world/image: the DLT system has a null space of dimension > 1 (condition "
             f"{s[0] / max(s[-2], 1e-300):.2e}); the points do not determine M"
         )
-    M_normalized = np.linalg.inv(Ti) @ vt[-1].reshape(3, 4) @ Tw
-    M_normalized = M_normalized / np.linalg.norm(M_normalized[2, :3])
+    M = np.linalg.inv(Ti) @ vt[-1].reshape(3, 4) @ Tw
+    return M / np.linalg.norm(M[2, :3])
 
-    if formulation == "normalized":
-        M = M_normalized
-    else:
-        # Fixing m34 = 1 presumes that the world origin is well in front of (or
-        # behind) the camera: m34 is its depth. Near the camera's focal plane the
-        # constraint is ill-posed and the least squares silently fails.
-        depth = world @ M_normalized[2, :3] + M_normalized[2, 3]
-        if abs(M_normalized[2, 3]) < MIN_ORIGIN_DEPTH * np.median(np.abs(depth)):
-            raise IllConditionedError(
-                f"world: the world origin lies near the camera's focal plane (its depth "
-                f"{M_normalized[2, 3]:.3g} against a median point depth of {np.median(np.abs(depth)):.3g}); "
-                "fixing m34 = 1 (eq. 5) is ill-posed: move the world origin or use formulation='normalized'")
-        A = dlt_design_matrix(world, image)
-        m, *_ = np.linalg.lstsq(A[:, :11], -A[:, 11], rcond=None)
-        m = np.append(m, 1.0)  # the 11 unknowns of eq. (5) and m34 = 1
-        M = m.reshape(3, 4)
-    return _orient(M, world)
+
+def check_origin_depth(world: np.ndarray, M: np.ndarray) -> None:
+    """Fixing m34 = 1 presumes that the world origin is well in front of (or behind)
+    the camera: m34 is its depth. Near the camera's focal plane the constraint is
+    ill-posed and the least squares silently fails."""
+    depth = world @ M[2, :3] + M[2, 3]
+    if abs(M[2, 3]) < MIN_ORIGIN_DEPTH * np.median(np.abs(depth)):
+        raise IllConditionedError(
+            f"world: the world origin lies near the camera's focal plane (its depth "
+            f"{M[2, 3]:.3g} against a median point depth of {np.median(np.abs(depth)):.3g}); "
+            "fixing m34 = 1 (eq. 5) is ill-posed: move the world origin or use formulation='normalized'")
 
 
 def left_handed(world, image) -> bool:

@@ -42,10 +42,11 @@ import numpy as np
 import pandas as pd
 
 from .camera import project
-from .correction import PaperOptions, effective_n_central, fit_order_family, fit_paper_camera, n_terms
+from .correction import (PaperOptions, check_calibration_points, effective_n_central, fit_order_family,
+                         fit_paper_camera, n_terms)
 from .errors import IllConditionedError, InputError
 from .evaluation import error_statistics, kfold_indices
-from .triangulation import triangulate
+from .triangulation import camera_normal_terms, solve_normal_terms
 from .validation import as_image_sizes
 
 __all__ = ["order_columns", "ORDER_COLUMNS", "sweep_orders", "cross_validate_orders", "camera_order_table",
@@ -133,37 +134,55 @@ def _check_orders(candidate_orders) -> list[int]:
     return orders
 
 
-def _families(points, orders, options: PaperOptions, image_size, strict: bool) -> list:
+def _families(points, orders, options: PaperOptions, image_size, strict: bool, checked: bool = True) -> list:
     sizes = as_image_sizes(image_size, points.n_cameras)
-    return [fit_order_family(*points.view(c), orders, orders, image_size=sizes[c], options=options, strict=strict)
+    return [fit_order_family(*points.view(c), orders, orders, image_size=sizes[c], options=options, strict=strict,
+                             checked=checked)
             for c in range(points.n_cameras)]
 
 
+def _check_cameras(points) -> None:
+    """The checks of every camera's points, once, before a loop over subsets of them."""
+    for c in range(points.n_cameras):
+        check_calibration_points(*points.view(c))
+
+
 def _combination_errors(families, points, orders) -> dict:
-    """Signed 3-D errors of ``points`` for every fittable combination (NaN where < 2 cameras see)."""
+    """Signed 3-D errors of ``points`` for every fittable combination (NaN where < 2 cameras see).
+
+    Each camera's normal-equation terms (eq. 9) are computed once per fitted
+    ``(P, Q)``; a combination's are their sum, and every combination and point
+    is solved at once (:mod:`~stereocal.triangulation`).
+    """
     seen = points.seen
-    du = [{P: fam.du[P](p[s]) for P in fam.du} for fam, p, s in zip(families, points.pixels, seen)]
-    dv = [{Q: fam.dv[Q](p[s]) for Q in fam.dv} for fam, p, s in zip(families, points.pixels, seen)]
-    out = {}
-    for combo in itertools.product(orders, repeat=2 * len(families)):
-        pairs = list(zip(combo[::2], combo[1::2]))
-        if any(pq not in fam.M for pq, fam in zip(pairs, families)):
-            continue
-        uvs = []
-        for c, (P, Q) in enumerate(pairs):
-            uv = points.pixels[c].copy()
-            uv[seen[c]] += np.column_stack([du[c][P], dv[c][Q]])
-            uvs.append(uv)
-        X = triangulate([fam.M[pq] for fam, pq in zip(families, pairs)], uvs)
-        out[combo] = X - points.world
-    return out
+    per_camera = []
+    for fam, uv, s in zip(families, points.pixels, seen):
+        du, dv = fam.errors_at(uv[s])
+        pairs = [pq for pq in itertools.product(orders, orders) if pq in fam.M]
+        corrected = np.repeat(uv[None], len(pairs), axis=0)
+        for k, (P, Q) in enumerate(pairs):
+            corrected[k, s, 0] += du[P]
+            corrected[k, s, 1] += dv[Q]
+        terms = camera_normal_terms(np.stack([fam.M[pq] for pq in pairs]), corrected) if pairs else None
+        per_camera.append((pairs, terms))
+    if any(not pairs for pairs, _ in per_camera):
+        return {}
+    total = per_camera[0][1]
+    for _, terms in per_camera[1:]:  # every combination: a sum over the cameras
+        total = (total[:, :, None] + terms[:, None, :]).reshape(10, -1, len(points))
+    ok = seen.sum(axis=0) >= 2
+    errors = np.full((total.shape[1], len(points), 3), np.nan)
+    errors[:, ok] = solve_normal_terms(total[:, :, ok] if not ok.all() else total) - points.world[ok]
+    combos = [sum(pqs, ()) for pqs in itertools.product(*(pairs for pairs, _ in per_camera))]
+    return dict(zip(combos, errors))
 
 
 def _table(errors: dict, columns: list[str]) -> pd.DataFrame:
-    stats = {combo: error_statistics(e, np.zeros_like(e)) for combo, e in errors.items()}
-    rows = [dict(zip(columns, combo), **s) for combo, s in stats.items()]
-    stat_names = list(next(iter(stats.values()))) if stats else []
-    return pd.DataFrame(rows, columns=columns + stat_names)
+    if not errors:
+        return pd.DataFrame(columns=columns)
+    stats = error_statistics(np.stack(list(errors.values())), 0.0)
+    combos = np.array(list(errors), dtype=int)
+    return pd.DataFrame({**{c: combos[:, k] for k, c in enumerate(columns)}, **stats})
 
 
 def _warn_failures(families, names) -> None:
@@ -213,12 +232,13 @@ def cross_validate_orders(calibration, *, image_size=None, options: PaperOptions
     out, with a warning.
     """
     orders = _check_orders(candidate_orders)
+    _check_cameras(calibration)
     pooled: dict = {}
     skipped: set = set()
     n_combos = len(orders) ** (2 * calibration.n_cameras)
     for held in kfold_indices(len(calibration), folds, seed):
         train = np.setdiff1d(np.arange(len(calibration)), held)
-        families = _families(calibration.subset(train), orders, options, image_size, False)
+        families = _families(calibration.subset(train), orders, options, image_size, False, checked=False)
         errs = _combination_errors(families, calibration.subset(held), orders)
         skipped |= set(itertools.product(orders, repeat=2 * calibration.n_cameras)) - set(errs)
         for combo, e in errs.items():
@@ -246,13 +266,14 @@ def camera_order_table(world, image, *, image_size=None, options: PaperOptions =
     n = len(world)
     splits = ([(np.arange(n), np.arange(n))] if rule == "in-sample" else
               [(np.setdiff1d(np.arange(n), held), held) for held in kfold_indices(n, folds, seed)])
+    check_calibration_points(world, image)
     pooled: dict = {}
     skipped: set = set()
     for train, held in splits:
         fam = fit_order_family(world[train], image[train], orders, orders, image_size=image_size,
-                               options=options, strict=False)
+                               options=options, strict=False, checked=False)
         uv = image[held]
-        du, dv = ({o: poly(uv) for o, poly in d.items()} for d in (fam.du, fam.dv))
+        du, dv = fam.errors_at(uv)
         skipped |= set(itertools.product(orders, orders)) - set(fam.M)
         for (P, Q), M in fam.M.items():
             residual = uv + np.column_stack([du[P], dv[Q]]) - project(M, world[held])
@@ -273,9 +294,15 @@ def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int
     if criterion not in table.columns:
         raise InputError(f"criterion: not a column of the table: {criterion!r}")
     columns = [c for c in table.columns if c in ("P", "Q") or c[:2] in ("P_", "Q_")]
-    t = table.assign(_total=table[columns].sum(axis=1))
-    best = t.sort_values([criterion, "_total"] + columns, kind="stable").iloc[0]
-    return tuple(int(best[c]) for c in columns)
+    orders = table[columns].to_numpy()
+    keys = [orders[:, k] for k in reversed(range(len(columns)))] + [orders.sum(axis=1), table[criterion].to_numpy()]
+    return tuple(int(o) for o in orders[np.lexsort(keys)[0]])
+
+
+def _value(table: pd.DataFrame, orders, columns, criterion: str = "rms_dist") -> float:
+    """``criterion`` of the row of ``orders``."""
+    row = (table[columns].to_numpy() == np.asarray(orders)).all(axis=1)
+    return float(table[criterion].to_numpy()[row][0])
 
 
 def _affordable(candidate_orders, n_points: int, basis: str, per_term: float) -> list[int]:
@@ -350,7 +377,7 @@ def _choose_joint(points, image_size, options: PaperOptions, selection: OrderSel
                                  options.basis, selection.min_points_per_term)
         table, used = _with_lowering(table_of, candidates)
         orders = select_orders(table)
-        value = float(table.set_index(order_columns(points.names)).loc[orders, "rms_dist"])
+        value = _value(table, orders, order_columns(points.names))
         tried[str(n_central)] = {"orders": list(orders), "criterion_value": value, "candidate_orders": used,
                                  "n_combinations": int(len(table))}
         if best is None or value < best[0]:
@@ -380,7 +407,7 @@ def _choose_camera(world, image, image_size, options: PaperOptions, selection: O
                                               candidate_orders=orders, rule=selection.rule, folds=folds,
                                               seed=selection.seed), candidates)
         orders = select_orders(table)
-        value = float(table.set_index(["P", "Q"]).loc[orders, "rms_dist"])
+        value = _value(table, orders, ["P", "Q"])
         tried[str(n_central)] = {"orders": list(orders), "criterion_value_px": value, "candidate_orders": used}
         if best is None or value < best[0]:
             best = (value, n_central, orders)

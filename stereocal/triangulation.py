@@ -1,4 +1,19 @@
-"""Linear multi-view triangulation (eq. 9, stacked over cameras)."""
+"""Linear multi-view triangulation (eq. 9, stacked over cameras), by its normal equations.
+
+Eliminating each camera's depth ``Zc`` from its projection of eq. (9) leaves,
+per camera and point, the two linear equations ``a . Xh = 0`` and ``b . Xh = 0``
+with ``a = u m3 - m1``, ``b = v m3 - m2`` and ``Xh = (X, Y, Z, 1)``. Stacked
+over the cameras that see the point they form ``A Xh = 0``, whose least-squares
+solution depends on ``A`` only through the symmetric 4x4 normal matrix
+``N = A^T A``: a sum of one term ``a a^T + b b^T`` per camera
+(:func:`camera_normal_terms`).
+
+That is what makes the order sweep cheap: each camera's terms are computed once
+per order pair and summed for every combination, and every combination and
+point is solved at once in closed form, with no per-point LAPACK call. A
+normal matrix is kept as its 10 distinct entries (:data:`PACKED`), each a
+contiguous array over the batch.
+"""
 
 from __future__ import annotations
 
@@ -8,45 +23,148 @@ from .errors import DegenerateConfigurationError, InputError
 from .linear import normalize_projection
 from .validation import as_matrix
 
-__all__ = ["triangulate", "triangulation_system", "TRIANGULATION_METHODS"]
+__all__ = ["triangulate", "camera_normal_terms", "solve_normal_terms", "PACKED", "TRIANGULATION_METHODS",
+           "MIN_RAY_CONDITIONING"]
 
 TRIANGULATION_METHODS = ("homogeneous", "inhomogeneous")
+#: The distinct entries ``(i, j)`` of a symmetric 4x4 normal matrix, in the order they are packed.
+PACKED = ((0, 0), (0, 1), (0, 2), (0, 3), (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (3, 3))
+#: Smallest ``det(N3) / (trace(N3) / 3)^3`` (about the ratio of the extreme eigenvalues of
+#: N's 3x3 block, the squared ratio of the singular values of A's first three columns)
+#: before a point is refused as seen along a single ray.
+MIN_RAY_CONDITIONING = 1e-12
+#: Most iterations of the homogeneous solution, and the relative step after which one more
+#: would change it by less than machine precision (the convergence is quadratic).
+MAX_ITERATIONS, QUADRATIC_STOP = 10, 1e-7
 
 
-def triangulation_system(Ms, pixels) -> tuple[np.ndarray, np.ndarray]:
-    """The stacked equations of eq. (9): ``(A, n_views)``, ``A`` of shape ``(N, 2C, 4)``.
+def camera_normal_terms(M, pixels) -> np.ndarray:
+    """One camera's terms of the normal matrices of eq. (9), packed: shape ``(10, ...)``.
 
-    For camera ``c`` and point ``n`` the rows ``2c, 2c + 1`` are ``u m3 - m1`` and
-    ``v m3 - m2`` (each M scaled to ``|m3| = 1`` first); a camera that does not
-    see the point (NaN pixels) contributes two zero rows, which change neither
-    the least-squares solution nor its singular vectors.
+    ``a a^T + b b^T`` with ``a = u m3 - m1``, ``b = v m3 - m2`` (entries in the
+    order of :data:`PACKED`) and M scaled to ``|m3| = 1``
+    (:func:`~stereocal.linear.normalize_projection`), so that an equation's
+    residual is the point's depth times its pixel error, in every camera alike,
+    whatever scale the calibration returned M in. ``pixels`` has shape
+    ``(..., N, 2)``; zero where the camera does not see the point (NaN pixels).
+    ``M`` may be a stack ``(K, 3, 4)`` (one camera calibrated K ways, the
+    sweep's order pairs) with ``pixels`` of shape ``(K, N, 2)``: the result is
+    then ``(10, K, N)``.
     """
-    Ms = [normalize_projection(as_matrix(M, f"Ms[{c}]", (3, 4))) for c, M in enumerate(Ms)]
-    if len(Ms) != len(pixels):
-        raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(Ms)} projection matrices")
-    pixels = [np.asarray(p, dtype=float) for p in pixels]
-    n = len(pixels[0])
-    for c, p in enumerate(pixels):
-        if p.shape != (n, 2):
-            raise InputError(f"pixels[{c}]: expected shape ({n}, 2), got {p.shape}")
-        if np.isinf(p).any():
-            raise InputError(f"pixels[{c}]: contains infinite values")
-    A = np.zeros((n, 2 * len(Ms), 4))
-    seen = np.array([~np.isnan(p).any(axis=1) for p in pixels])
-    for c, (M, p) in enumerate(zip(Ms, pixels)):
-        rows = seen[c]
-        A[rows, 2 * c] = p[rows, :1] * M[2] - M[0]
-        A[rows, 2 * c + 1] = p[rows, 1:] * M[2] - M[1]
-    return A, seen.sum(axis=0)
+    M = np.asarray(M, dtype=float)
+    M = normalize_projection(M) if M.ndim == 2 else np.stack([normalize_projection(m) for m in M])
+    uv = np.asarray(pixels, dtype=float)
+    seen = ~np.isnan(uv[..., 0])
+    u, v = np.where(seen, uv[..., 0], 0.0), np.where(seen, uv[..., 1], 0.0)
+    m = M[..., None, :, :] if M.ndim == 3 else M  # broadcast over the points
+    a = [u * m[..., 2, k] - m[..., 0, k] for k in range(4)]
+    b = [v * m[..., 2, k] - m[..., 1, k] for k in range(4)]
+    terms = np.stack([a[i] * a[j] + b[i] * b[j] for i, j in PACKED])
+    if not seen.all():
+        terms[:, ~seen] = 0.0
+    return terms
+
+
+class _Shifted3:
+    """``(N3 - lambda I) x = rhs`` for packed symmetric blocks, by their adjugate, for any shift.
+
+    The cofactors of ``N3 - lambda I`` are polynomials in ``lambda`` whose
+    coefficients depend on N3 only: computed once, each shifted solve costs a
+    few vectorised products (no per-matrix LAPACK call).
+    """
+
+    def __init__(self, n, rhs):
+        n00, n01, n02, _, n11, n12, _, n22, _, _ = n
+        self.n, self.rhs = n, rhs
+        self.A, self.D, self.F = n11 * n22 - n12 * n12, n00 * n22 - n02 * n02, n00 * n11 - n01 * n01
+        self.B, self.C, self.E = n02 * n12 - n01 * n22, n01 * n12 - n02 * n11, n01 * n02 - n00 * n12
+        self.tA, self.tD, self.tF = n11 + n22, n00 + n22, n00 + n11
+
+    def solve(self, shift=None):
+        """``(x, det)``; ``shift`` None is the unshifted solve."""
+        (n00, n01, n02), (r0, r1, r2) = (self.n[0], self.n[1], self.n[2]), self.rhs
+        A, B, C, D, E, F = self.A, self.B, self.C, self.D, self.E, self.F
+        if shift is not None:
+            sq = shift * shift
+            A, D, F = A - shift * self.tA + sq, D - shift * self.tD + sq, F - shift * self.tF + sq
+            B, C, E = B + shift * n01, C + shift * n02, E + shift * self.n[5]
+            n00 = n00 - shift
+        det = n00 * A + n01 * B + n02 * C
+        inv = 1.0 / det
+        return ((A * r0 + B * r1 + C * r2) * inv, (B * r0 + D * r1 + E * r2) * inv,
+                (C * r0 + E * r1 + F * r2) * inv), det
+
+
+def _rayleigh(n, x, shift) -> np.ndarray:
+    """``Xh^T N Xh / |Xh|^2`` for ``Xh = (x, 1)``, the point's squared residual, where ``x`` solves
+    ``(N3 - shift I) x = -n4``: then ``x^T N3 x = shift |x|^2 - n4 . x``, and the quadratic form
+    needs no product with N3."""
+    x0, x1, x2 = x
+    norm2 = x0 * x0 + x1 * x1 + x2 * x2
+    return (n[3] * x0 + n[6] * x1 + n[8] * x2 + shift * norm2 + n[9]) / (1.0 + norm2)
+
+
+def solve_normal_terms(n, *, method: str = "homogeneous") -> np.ndarray:
+    """Least-squares points ``(..., 3)`` from packed normal matrices ``(10, ...)``.
+
+    ``"inhomogeneous"`` fixes the fourth coordinate to 1 and solves the 3x3
+    system ``N3 X = -n4``, as the paper words eq. (9). ``"homogeneous"`` takes
+    the unit vector ``Xh`` minimising ``|A Xh|``: the eigenvector of N with the
+    smallest eigenvalue ``lambda`` (what the right singular vector of A gives,
+    Hartley & Zisserman Sec. 12.2, and ``cv2.triangulatePoints`` for two
+    views). Its first three rows read ``(N3 - lambda I) X = -n4``: ``X``
+    follows from a shifted 3x3 solve given ``lambda``, and ``lambda`` is the
+    Rayleigh quotient of ``(X, 1)``; alternating the two from the
+    inhomogeneous solution converges to machine precision in a few steps.
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        A point's rays coincide (coincident cameras, a point on the baseline:
+        ``N3`` singular, :data:`MIN_RAY_CONDITIONING`) or meet at infinity.
+    """
+    if method not in TRIANGULATION_METHODS:
+        raise InputError(f"method: expected one of {TRIANGULATION_METHODS}, got {method!r}")
+    n = np.asarray(n, dtype=float)
+    flat = n.reshape(10, -1)
+    # In chunks that stay in the processor's cache: the solve is a few dozen
+    # element-wise products, bound by memory traffic on large batches.
+    X = np.concatenate([_solve_chunk(np.ascontiguousarray(flat[:, k:k + CHUNK]), method)
+                        for k in range(0, flat.shape[1], CHUNK)], axis=0) if flat.shape[1] else np.empty((0, 3))
+    return X.reshape(n.shape[1:] + (3,))
+
+
+#: Points solved together by :func:`solve_normal_terms` (a few hundred kB of work arrays).
+CHUNK = 8192
+
+
+def _solve_chunk(n: np.ndarray, method: str) -> np.ndarray:
+    system = _Shifted3(n, (-n[3], -n[6], -n[8]))
+    with np.errstate(divide="ignore", invalid="ignore"):  # a singular block is refused just below
+        x, det = system.solve()
+    scale = (n[0] + n[4] + n[7]) / 3.0
+    if np.any(~(det > MIN_RAY_CONDITIONING * scale**3)):
+        raise DegenerateConfigurationError(
+            "Ms/pixels: the cameras see a point along the same ray (coincident cameras or a point on the "
+            "baseline); it cannot be triangulated")
+    if method == "homogeneous":
+        shift = 0.0
+        for _ in range(MAX_ITERATIONS):
+            shift = _rayleigh(n, x, shift)
+            new, _ = system.solve(shift)
+            step = max(float(np.max(np.abs(a - b))) for a, b in zip(new, x))
+            x = new
+            # convergence is quadratic: after a step of 1e-7 the error is far below 1e-12
+            if step <= QUADRATIC_STOP * max(float(np.max(np.abs(c))) for c in x):
+                break
+    X = np.stack(x, axis=-1)
+    if not np.isfinite(X).all():
+        raise DegenerateConfigurationError("pixels: a point triangulates to infinity (parallel rays)")
+    return X
 
 
 def triangulate(Ms, pixels, *, method: str = "homogeneous") -> np.ndarray:
     """Reconstruct 3-D points from their pixels in two or more cameras (eq. 9).
-
-    Eliminating each camera's depth ``Zc`` from its projection of eq. (9)
-    leaves, per camera and point, the two linear equations ``u m3 - m1``,
-    ``v m3 - m2`` in ``(X, Y, Z, 1)``; they are stacked over the cameras that see
-    the point and solved in least squares.
 
     Parameters
     ----------
@@ -56,16 +174,7 @@ def triangulate(Ms, pixels, *, method: str = "homogeneous") -> np.ndarray:
         Each camera's pixels of the N points (already corrected for any lens
         model); NaN pixels mean the camera does not see that point.
     method : {"homogeneous", "inhomogeneous"}
-        ``"homogeneous"`` takes the right singular vector of the ``2C x 4``
-        system (Hartley & Zisserman Sec. 12.2, what ``cv2.triangulatePoints``
-        does for two views); ``"inhomogeneous"`` fixes the fourth coordinate to 1
-        and solves the ``2C x 3`` system in least squares, by SVD, as the paper
-        words it.
-
-    Each M is first scaled to ``|m3| = 1`` (:func:`~stereocal.linear.normalize_projection`),
-    so that an equation's residual is the point's depth times its pixel error
-    in every camera alike, whatever scale the calibration returned M in (the
-    paper's ``m34 = 1`` scales each camera differently).
+        See :func:`solve_normal_terms`.
 
     Returns
     -------
@@ -75,36 +184,25 @@ def triangulate(Ms, pixels, *, method: str = "homogeneous") -> np.ndarray:
     Raises
     ------
     DegenerateConfigurationError
-        A point's rays coincide or are parallel (coincident cameras, a point on
-        the baseline).
+        A point's rays coincide or are parallel.
     """
     if method not in TRIANGULATION_METHODS:
         raise InputError(f"method: expected one of {TRIANGULATION_METHODS}, got {method!r}")
     if len(Ms) < 2:
         raise InputError(f"Ms: triangulation needs at least two cameras, got {len(Ms)}")
-    A, n_views = triangulation_system(Ms, pixels)
-    out = np.full((len(A), 3), np.nan)
-    ok = n_views >= 2
+    if len(Ms) != len(pixels):
+        raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(Ms)} projection matrices")
+    Ms = [as_matrix(M, f"Ms[{c}]", (3, 4)) for c, M in enumerate(Ms)]
+    pixels = [np.asarray(p, dtype=float) for p in pixels]
+    n = len(pixels[0])
+    for c, p in enumerate(pixels):
+        if p.shape != (n, 2):
+            raise InputError(f"pixels[{c}]: expected shape ({n}, 2), got {p.shape}")
+        if np.isinf(p).any():
+            raise InputError(f"pixels[{c}]: contains infinite values")
+    ok = sum((~np.isnan(p[:, 0])).astype(int) for p in pixels) >= 2
+    out = np.full((n, 3), np.nan)
     if ok.any():
-        out[ok] = _solve(A[ok], method)
+        terms = sum(camera_normal_terms(M, p[ok]) for M, p in zip(Ms, pixels))
+        out[ok] = solve_normal_terms(terms, method=method)
     return out
-
-
-def _solve(A: np.ndarray, method: str) -> np.ndarray:
-    """Batched least-squares solutions of the systems ``A`` (one per point), vectorised."""
-    if method == "homogeneous":
-        _, s, vt = np.linalg.svd(A)
-        if np.any(s[:, -2] < 1e-12 * s[:, 0]):
-            raise DegenerateConfigurationError(
-                "Ms/pixels: the cameras see a point along the same ray (coincident cameras or a "
-                "point on the baseline); it cannot be triangulated")
-        Xh = vt[:, -1, :]
-        w = Xh[:, 3:4]
-        if np.any(np.abs(w) < 1e-15 * np.abs(Xh).max(axis=1, keepdims=True)):
-            raise DegenerateConfigurationError("pixels: a point triangulates to infinity (parallel rays)")
-        return Xh[:, :3] / w
-    u, s, vt = np.linalg.svd(A[:, :, :3], full_matrices=False)
-    if np.any(s[:, -1] < 1e-15 * s[:, 0]):
-        raise DegenerateConfigurationError("pixels: the rays of a point are parallel; it cannot be triangulated")
-    coef = np.einsum("nij,ni->nj", u, -A[:, :, 3]) / s
-    return np.einsum("nji,nj->ni", vt, coef)

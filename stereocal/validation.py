@@ -72,7 +72,8 @@ def check_duplicates(points: np.ndarray, name: str, *, rel_tol: float = 1e-9) ->
     """Raise if two rows of ``points`` coincide (to ``rel_tol`` of the point spread)."""
     # A robust scale (median absolute deviation): one far outlier must not make
     # every other point look like a duplicate of its neighbours.
-    scale = float(np.median(np.abs(points - np.median(points, axis=0)), axis=0).max())
+    by_column = np.ascontiguousarray(points.T)  # medians along contiguous rows
+    scale = float(np.median(np.abs(by_column - np.median(by_column, axis=1)[:, None]), axis=1).max())
     scale = scale or float(np.ptp(points, axis=0).max()) or 1.0
     keys = np.round(points / (scale * rel_tol))
     order = np.lexsort(keys.T[::-1])

@@ -1,8 +1,15 @@
-"""Tests of the audit of the paper's printed numbers (stereocal.audit, data/paper_values.csv)."""
+"""Tests of the audit of the paper's printed numbers (stereocal.audit, data/paper_values.csv).
+
+Every finding is checked twice: on the transcription as it is, and on a copy
+changed so that its verdict must flip (the verdicts are computed, not written).
+"""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import itertools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,13 +18,16 @@ import pytest
 from stereocal import audit
 from stereocal.camera import Intrinsics, projection_matrix, rotation_from_axis_angle
 from stereocal.correction import n_terms
-from stereocal.errors import DataFileError
+from stereocal.errors import DataFileError, InputError
+from stereocal.evaluation import error_statistics
+from stereocal.plots import finding_line, findings_for_display, format_quantity
 from stereocal.scene import (PAPER_INTRINSICS_LEFT, PAPER_INTRINSICS_RIGHT, PAPER_M_LEFT, PAPER_M_RIGHT,
                              Scenario)
 
 VALUES = Path(__file__).resolve().parents[1] / "data" / audit.VALUES_FILE
 #: A coarse block so that the synthetic checks stay fast.
 SMALL = Scenario(spacing=25.0)
+VERDICT_WORDS = {*audit.CONSISTENCY, *audit.REPRODUCTION, *audit.RESOLUTION}
 
 
 @pytest.fixture(scope="module")
@@ -36,6 +46,31 @@ def _write(path, rows):
         w.writeheader()
         w.writerows(rows)
     return path
+
+
+def _change(rows, changes, drop=(), add=()):
+    """``rows`` with ``changes`` applied: ``(quantity, camera, index)`` -> a number (written as
+    both value and printed text) or a dict of fields; keys in ``drop`` removed; ``add`` appended."""
+    out = []
+    for r in rows:
+        key = (r["quantity"], r["camera"], r["index"])
+        if key in drop:
+            continue
+        new = changes.get(key)
+        if new is not None:
+            r = {**r, **(new if isinstance(new, dict) else {"value": str(new), "printed_text": str(new)})}
+        out.append(r)
+    return out + [dict(a) for a in add]
+
+
+@pytest.fixture()
+def changed(tmp_path):
+    """A loader of the transcription with some rows changed (:func:`_change`)."""
+    names = (tmp_path / f"changed{i}.csv" for i in itertools.count())
+
+    def load(changes=None, *, drop=(), add=()):
+        return audit.load_paper_values(_write(next(names), _change(_rows(), changes or {}, drop, add)))
+    return load
 
 
 def _camera_values(tmp_path, K, R, t, *, decimals=3, corrupt=None):
@@ -238,21 +273,6 @@ def test_printed_focal_lengths_relative_to_the_closed_form(values):
     assert over[["alpha_x", "alpha_y"]].tolist() == pytest.approx([0.1046, 0.0556], abs=1e-4)
 
 
-def test_row_norm_findings_follow_the_rounding_rule(values):
-    table = audit.findings(values, SMALL)
-    rn = table[table["finding"].str.contains("is the row norm")]
-    assert len(rn) == 3
-    assert rn["finding"].str[:3].tolist() == ["M_l", "M_r", "M_r"]
-    assert rn["verdict"].tolist() == ["consistent", "inconsistent", "inconsistent"]
-    assert rn["finding"].str.contains("marginal").tolist() == [False, True, False]
-    # the m21 that makes |m2| the printed alpha_y of M_r breaks v0, so m21 does not explain the gap
-    assert "does not account" in rn["finding"].iloc[2]
-    cond = audit.entry_conditions(values, "right", "m21")
-    root = cond[cond["condition"].str.startswith("|m2| = printed") & (cond["m21"] < 0)].iloc[0]
-    v0 = audit.intrinsics_comparison(values).query("camera == 'right' and parameter == 'v0'").iloc[0]
-    assert abs(root["v0"] - v0["printed"]) > v0["rounding_px"]
-
-
 def test_row_norms_printed_as_alphas_pass_the_rounding_rule(tmp_path, camera):
     # a camera whose "printed" alpha are the row norms of its rounded M, themselves rounded:
     # the row-norm test must call every one of them consistent (the spread is not too tight)
@@ -365,8 +385,229 @@ def test_block_projection(values, camera):
     assert table["origin_u"][0] == pytest.approx(664759.257 / 427.447)
 
 
-def test_findings_have_verdicts(values):
-    table = audit.findings(values, SMALL)
-    assert set(table["verdict"]) <= {"consistent", "inconsistent", "undetermined"}
-    assert {"consistent", "inconsistent"} <= set(table["verdict"])
-    assert table["numbers"].str.len().min() > 0
+# ---------------------------------------------------------------- findings: verdicts and how they are computed
+
+def test_within_and_judge():
+    assert audit.within(1.0004, 1.0, 5e-4) and not audit.within(1.0006, 1.0, 5e-4)
+    assert audit.within((-0.5, 0.4), (-1.0, 1.0)) and not audit.within((-0.5, 1.2), (-1.0, 1.0))
+    assert audit.within(0.95, audit.at_least(0.9)) and not audit.within(0.85, audit.at_least(0.9))
+    assert audit.within(-3.0, audit.at_most(1.0)) and not audit.within(1.5, audit.at_most(1.0), 0.4)
+    assert not audit.within(float("nan"), audit.at_least(0.0))
+    assert audit.judge(2.0, 1.0, 0.5, audit.REPRODUCTION) == "does not reproduce"
+    f = audit.compare(claim="c", value=np.float64(2.0), reference=(np.float64(1.0), math.inf), unit="px")
+    assert f.verdict == "consistent" and type(f.value) is float and f.reference == (1.0, math.inf)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        f.verdict = "inconsistent"
+
+
+#: (finding on the transcription, changes that must flip its verdict, its verdict as printed).
+#: Readings: m13 = -2087.603 is the value the printed u0 implies; -1082.061 the first
+#: alternative of m21; 3247.413 and 3404.086 the closed form and row norm of M_r.
+FLIPS = {
+    "scale": (lambda v: audit.scale_finding(v, "left"), {("M", "left", "m33"): 0.482}, "consistent"),
+    "closed-form alpha_x": (lambda v: audit.intrinsic_finding(v, "right", "alpha_x"),
+                            {("alpha_x", "right", ""): 3247.413}, "inconsistent"),
+    "closed-form u0": (lambda v: audit.intrinsic_finding(v, "right", "u0"), {("u0", "right", ""): 1530.0},
+                       "consistent"),
+    "row-norm alpha_y of M_r": (lambda v: audit.intrinsic_finding(v, "right", "alpha_y", "row_norm"),
+                                {("alpha_y", "right", ""): 3404.086}, "inconsistent"),
+    "row-norm alpha_y of M_l": (lambda v: audit.intrinsic_finding(v, "left", "alpha_y", "row_norm"),
+                                {("alpha_y", "left", ""): 3446.52}, "consistent"),
+    "m21 accounts for the gap": (audit.m21_gap_finding, {("v0", "right", ""): 1078.5}, "inconsistent"),
+    "focal lengths": (lambda v: audit.focal_length_finding(v, "left", "x"), {("alpha_x", "left", ""): 3620.0},
+                      "consistent"),
+    "skew of M_r": (lambda v: audit.skew_finding(v, "right", SMALL), {("M", "right", "m21"): -1082.061},
+                    "consistent"),
+    "skew of M_l": (lambda v: audit.skew_finding(v, "left", SMALL), {("M", "left", "m13"): -2087.603},
+                    "inconsistent"),
+    "m13 as printed": (lambda v: audit.entry_finding(v, "left", "m13"), {("M", "left", "m13"): -2087.603},
+                       "inconsistent"),
+    "m21 as printed": (lambda v: audit.entry_finding(v, "right", "m21"), {("M", "right", "m21"): -1082.061},
+                       "consistent"),
+    "m21 alternative": (lambda v: audit.entry_finding(v, "right", "m21", -1082.061), {("v0", "right", ""): 544.602},
+                        "inconsistent"),
+    "tensor counts": (lambda v: audit.basis_count_finding(v, "tensor"),
+                      {"add": [{"quantity": n, "camera": c, "index": str(i), "printed_text": "0.001", "value": "0.001",
+                                "unit": "", "uncertain": "false", "note": "", "alternatives": ""}
+                               for n, c in (("A1", "left"), ("A2", "right"), ("B2", "right")) for i in (15, 16)]},
+                      "inconsistent"),
+    "total-degree counts": (lambda v: audit.basis_count_finding(v, "total"),
+                            {"drop": [(n, c, str(i)) for n, c, keep in (("A1", "left", 10), ("B1", "left", 6),
+                                                                        ("A2", "right", 10), ("B2", "right", 10))
+                                      for i in range(keep + 1, 15)]}, "inconsistent"),
+    "abstract count": (audit.abstract_count_finding, {("n_correction_parameters", "", "abstract"): 51},
+                       "inconsistent"),
+    "rounding": (audit.rounding_finding, {("multiplier", audit.COEFFICIENT_VECTORS[n][0], n): 1e-20
+                                          for n in audit.COEFFICIENT_VECTORS}, "inconsistent"),
+    "favourable terms": (audit.favourable_finding, {("multiplier", audit.COEFFICIENT_VECTORS[n][0], n): 1e-12
+                                                    for n in audit.COEFFICIENT_VECTORS}, "inconsistent"),
+    "scaled u correction": (audit.scaled_u_finding, {("multiplier", "left", "A1"): 1e-4,
+                                                     ("multiplier", "right", "A2"): 1e-4}, "inconsistent"),
+    "multipliers": (audit.multiplier_finding, {("multiplier", "right", "B2"): 1e-8}, "inconsistent"),
+    "magnitude error": (audit.magnitude_error_finding, {("fig4_corrected_min", "", ""): 0.0}, "inconsistent"),
+    "bias share": (audit.bias_share_finding, {("fig4_linear_mean", "", ""): 1.0}, "consistent"),
+    "central bias": (lambda v: audit.central_bias_finding(v, SMALL), {("n_central_points", "", ""): 100000},
+                     "consistent"),
+    "mean resolution": (audit.mean_resolution_finding, {("fig4_corrected_mean", "", ""): -546.0}, "not resolvable"),
+    "block inside": (lambda v: audit.block_inside_finding(v, "right", SMALL), {("M", "right", "m14"): 1625891.06},
+                     "consistent"),
+    "block size, printed m13": (lambda v: audit.block_size_finding(v, SMALL), {("M", "left", "m13"): -2087.603},
+                                "inconsistent"),
+    "block size, corrected m13": (lambda v: audit.block_size_finding(v, SMALL, corrected_m13=True),
+                                  {("M", "right", "m11"): 6754.926}, "consistent"),
+    "rig rotation": (lambda v: audit.rig_rotation_finding(v, "right"), {("M", "right", "m31"): 0.7}, "consistent"),
+}
+_OTHER = {"consistent": "inconsistent", "inconsistent": "consistent", "not resolvable": "resolvable"}
+
+
+@pytest.mark.parametrize("name", FLIPS)
+def test_each_finding_flips_when_its_data_changes(values, changed, name):
+    check, change, verdict = FLIPS[name]
+    assert check(values).verdict == verdict
+    kwargs = change if {"add", "drop"} & set(change) else {"changes": change}
+    assert check(changed(**kwargs)).verdict == _OTHER[verdict]
+
+
+def test_findings_of_the_orthogonality_roots_flip_for_a_consistent_camera(tmp_path, camera, values):
+    K, R, t = camera
+    M = projection_matrix(K, R, t)
+    consistent = _camera_values(tmp_path, K, R, t, decimals=9, corrupt={"m13": M[1, 2] / np.linalg.norm(M[2, :3])})
+    for check in (audit.unit_root_finding, audit.alpha_centre_finding, lambda v: audit.unit_rows_finding(v, "left")):
+        assert check(values).verdict == "inconsistent"
+        assert check(consistent).verdict == "consistent"
+
+
+def test_findings_hold_the_numbers_they_judge(values):
+    m13 = audit.entry_finding(values, "left", "m13")
+    assert m13.value == pytest.approx(audit.plausible_m13(values)) and m13.reference == -197.312
+    assert m13.claim == "M left m13: -197. & 312" and m13.unit == "px"
+    rx = audit.intrinsic_finding(values, "right", "alpha_x", "row_norm")
+    assert rx.reference == 3586.967 and rx.value == pytest.approx(3586.9657, abs=1e-4)
+    assert 1 < abs(rx.value - rx.reference) / rx.tolerance < 1.5  # just outside the rounding: marginal
+    ry = audit.intrinsic_finding(values, "right", "alpha_y", "row_norm")
+    assert ry.value - ry.reference == pytest.approx(-0.394, abs=1e-3) and abs(ry.value - ry.reference) > 100 * ry.tolerance
+    gap = audit.m21_gap_finding(values)
+    assert gap.value == pytest.approx(1077.76, abs=0.01) and gap.reference == 1082.27
+    counts = audit.basis_count_finding(values, "tensor")
+    assert (counts.value, counts.reference, counts.unit) == (1.0, 4.0, "vectors")
+    assert audit.abstract_count_finding(values).value == 51
+    assert audit.multiplier_finding(values).value == pytest.approx(1e4)
+    resolution = audit.mean_resolution_finding(values)
+    assert resolution.value == pytest.approx(audit.fig4_mean_plausibility(values)["mean_over_se"].max())
+    assert audit.block_size_finding(values, SMALL).value == pytest.approx(0.567, abs=0.01)
+    with pytest.raises(InputError, match="hypothesis"):
+        audit.intrinsic_finding(values, "right", "u0", "row_norm")
+
+
+@pytest.fixture(scope="module")
+def findings_table(values):
+    return audit.findings(values, SMALL)
+
+
+def test_findings_table_collects_computed_verdicts(values, findings_table):
+    t = findings_table
+    assert list(t.columns) == audit.FINDING_COLUMNS and len(t) == 46
+    assert set(t["verdict"]) <= VERDICT_WORDS
+    assert (t["verdict"] == "consistent").sum() == 19 and (t["verdict"] == "not resolvable").sum() == 1
+    # every claim quotes printed tokens of the transcription
+    texts = [x for x in values["printed_text"] if x]
+    assert all(any(x in claim for x in texts) for claim in t["claim"])
+    m21 = t[t["topic"] == "m21 of M_r"]
+    assert m21["reference"].tolist()[1:] == [-182.061, -1082.061, -1182.061]
+    assert m21["verdict"].tolist() == ["inconsistent", "consistent", "inconsistent", "inconsistent"]
+    assert t.iloc[0].to_dict() == {k: v for k, v in dataclasses.asdict(audit.scale_finding(values, "left")).items()
+                                   if k in audit.FINDING_COLUMNS}
+
+
+# ---------------------------------------------------------------- Fig. 4: the printed values and the study's
+
+def test_paper_fig4_is_read_from_the_transcription(values, changed):
+    paper = audit.paper_fig4(values)
+    assert paper.loc["linear", ["min", "max", "mean"]].tolist() == [0.0, 3.0, 1.8684]
+    assert paper.loc["paper", ["min", "max"]].tolist() == [-1.0, 1.0]
+    assert paper.loc["paper", "mean"] == pytest.approx(-0.546e-3)  # printed in um
+    mm = changed({("fig4_corrected_mean", "", ""): {"unit": "mm"}, ("fig4_linear_max", "", ""): 2.5})
+    assert audit.paper_fig4(mm).loc["paper", "mean"] == -0.546 and audit.paper_fig4(mm).loc["linear", "max"] == 2.5
+
+
+def test_fig4_summary_definitions():
+    e = {"a": np.array([[1.0, -2.0, 0.5], [0.5, 0.5, 0.5], [np.nan, 0.0, 0.0]])}
+    s = audit.fig4_summary(e).loc["a"]
+    assert np.isclose(s["signed mean"], 1.0 / 6) and np.isclose(s["share too large"], 5 / 6)
+    assert s["min"] == -2.0 and s["max"] == 1.0
+    assert np.isclose(s["SE of mean"], np.std([1.0, -2.0, 0.5, 0.5, 0.5, 0.5], ddof=1) / np.sqrt(6))
+    stats = error_statistics(e["a"][:2], np.zeros((2, 3)))
+    assert s["mean 3-D"] == pytest.approx(np.mean(np.linalg.norm(e["a"][:2], axis=1)))
+    assert s["RMS 3-D"] == pytest.approx(stats["rms_dist"]) and s["mean |e|"] == pytest.approx(5 / 6)
+
+
+@pytest.fixture(scope="module")
+def paper_like():
+    """Errors (mm) of 21 points that satisfy every printed claim, except the printed-orders fit."""
+    rng = np.random.default_rng(4)
+    corrected = rng.uniform(-0.3, 0.3, (21, 3))
+    corrected -= corrected.mean()
+    return {"linear": np.full((21, 3), 1.8684 / np.sqrt(3)) + rng.uniform(-0.05, 0.05, (21, 3)),
+            "paper": corrected, "paper 3/2, 3/3": rng.uniform(-1.5, 1.5, (21, 3)), "tsai": 2 * corrected}
+
+
+def test_fig4_verdict_on_errors_that_match_the_paper(values, paper_like):
+    found = audit.fig4_verdict(audit.fig4_summary(paper_like), values, printed_orders="paper 3/2, 3/3")
+    assert [f.verdict for f in found] == ["reproduces"] * 6 + ["does not reproduce", "reproduces"]
+    assert all(isinstance(f, audit.Finding) and f.topic == "Fig. 4" for f in found)
+    too_large, mean, linear_range, corrected_range, corrected_mean, better, orders, tsai = found
+    assert too_large.value == 1.0 and too_large.reference == (0.5, math.inf)
+    assert "线性模型下重建的坐标大部分比实际坐标偏大" in too_large.claim
+    assert mean.reference == 1.8684 and mean.tolerance == pytest.approx(0.18684)
+    assert linear_range.reference == (0.0, 3.0) and corrected_range.reference == (-1.0, 1.0)
+    assert corrected_range.value == (paper_like["paper"].min(), paper_like["paper"].max())
+    s = audit.fig4_summary(paper_like).loc["paper"]
+    assert corrected_mean.reference == pytest.approx(-0.546e-3) and corrected_mean.tolerance == 2 * s["SE of mean"]
+    assert better.value == pytest.approx(audit.fig4_summary(paper_like).loc["linear", "mean 3-D"] / s["mean 3-D"])
+    assert "3 阶" in orders.claim and orders.value[1] > 1.0
+    assert tsai.value == pytest.approx(2.0) and "[11]" in tsai.claim
+    assert len(audit.fig4_verdict(audit.fig4_summary({k: paper_like[k] for k in ("linear", "paper")}), values)) == 6
+
+
+@pytest.mark.parametrize("check, method, change", [
+    (lambda s, v: audit.too_large_finding(s, v), "linear", lambda e: -e),
+    (lambda s, v: audit.linear_mean_finding(s, v), "linear", lambda e: 2 * e),
+    (lambda s, v: audit.range_finding(s, v, "linear", "linear"), "linear", lambda e: e + 2.5),
+    (lambda s, v: audit.range_finding(s, v, "paper", "corrected"), "paper", lambda e: 4 * e),
+    (lambda s, v: audit.corrected_mean_finding(s, v), "paper", lambda e: e + 0.2),
+    (lambda s, v: audit.better_than_finding(s, v), "paper", lambda e: 10 * e),
+], ids=["too large", "linear mean", "linear range", "corrected range", "corrected mean", "better than linear"])
+def test_each_fig4_finding_flips_with_the_errors(values, paper_like, check, method, change):
+    assert check(audit.fig4_summary(paper_like), values).verdict == "reproduces"
+    worse = {**paper_like, method: change(paper_like[method])}
+    assert check(audit.fig4_summary(worse), values).verdict == "does not reproduce"
+
+
+def test_fig4_findings_flip_with_the_printed_values(values, changed, paper_like):
+    s = audit.fig4_summary(paper_like)
+    other = changed({("fig4_linear_max", "", ""): 1.0, ("fig4_linear_mean", "", ""): 3.0})
+    assert audit.range_finding(s, other, "linear", "linear").verdict == "does not reproduce"
+    assert audit.linear_mean_finding(s, other).verdict == "does not reproduce"
+
+
+def test_the_study_linear_model_does_not_make_most_coordinates_too_large(default_data, values):
+    from stereocal.experiments import fit_methods
+
+    model = fit_methods(default_data, ["linear"])["linear"]
+    errors = {"linear": model.reconstruct_points(default_data.test) - default_data.test.world}
+    found = audit.too_large_finding(audit.fig4_summary(errors), values)
+    assert found.verdict == "does not reproduce" and 0.2 < found.value < 0.45  # notebook 04: 32 %
+
+
+# ---------------------------------------------------------------- showing findings (stereocal.plots)
+
+def test_findings_are_formatted_only_for_display(findings_table):
+    assert format_quantity(1.000456, 8.3e-4) == "1.00046" and format_quantity(2399.94, 2.35) == "2399.9"
+    assert format_quantity((88.8047, 90.271), 1.0) == "88.8 to 90.3"
+    assert format_quantity(audit.at_least(0.9)) == ">= 0.9" and format_quantity(audit.at_most(1.0)) == "<= 1"
+    shown = findings_for_display(findings_table)
+    assert shown.loc[0, "value"] == "1.00046" and shown.loc[0, "tolerance"] == "+-0.00083"
+    assert isinstance(findings_table.loc[0, "value"], float)  # the table itself keeps numbers
+    f = audit.entry_finding(audit.load_paper_values(VALUES), "left", "m13")
+    assert finding_line(f) == ("[INCONSISTENT] " + f.check + ": -2087.6 px (against -197.3 +-4.9 px; the paper: "
+                               "M left m13: -197. & 312)")

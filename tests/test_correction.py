@@ -5,7 +5,7 @@ from stereocal.correction import (PaperCamera, PaperOptions, Scaling, central_po
                                   effective_n_central, fit_axis_polynomial, fit_paper_camera,
                                   monomial_exponents, n_terms)
 from stereocal.errors import IllConditionedError, InputError
-from stereocal.linear import dlt_conditioning, fit_dlt, normalize_projection
+from stereocal.linear import dlt_conditioning, fit_dlt, hartley_transforms, normalize_projection
 from stereocal.camera import project
 from stereocal.methods import fit_method
 from stereocal.scene import Scenario, generate
@@ -154,7 +154,7 @@ def test_central_points_on_a_dense_grid_cover_the_same_patch():
     for uv in (cal.left, cal.right):
         idx = central_points(uv, 21, centre, cal.world)
         assert 21 < len(idx) < len(cal) // 10
-        assert dlt_conditioning(cal.world[idx], uv[idx], normalize_like=(cal.world, uv)) >= 1e-3
+        assert dlt_conditioning(cal.world[idx], uv[idx], normalize_like=hartley_transforms(cal.world, uv)) >= 1e-3
         M = fit_dlt(cal.world[idx], uv[idx], formulation="m34")
         # the central fit predicts the whole block about as well as on the sparse grid (a few tens of px)
         assert np.sqrt(((project(M, cal.world) - uv) ** 2).sum(1).mean()) < 100

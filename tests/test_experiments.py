@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from stereocal.experiments import (evaluate_methods, extrapolation_split, fig4_summary, fig4_verdict,
-                                   monte_carlo_seeds, off_surface_split, scan, scenario_with,
-                                   selection_bias, summarise_scan)
+from stereocal.experiments import (evaluate_methods, extrapolation_split, monte_carlo_seeds, off_surface_split,
+                                   scan, scenario_with, selection_bias, summarise_scan)
 from stereocal.scene import Scenario, generate
 
 
@@ -46,13 +45,6 @@ def test_off_surface_split_moves_points_in_front_of_the_faces(all_test_points):
     assert 0.2 < resid.std() < 0.4
 
 
-def test_fig4_summary_definitions():
-    e = {"a": np.array([[1.0, -2.0, 0.5], [0.5, 0.5, 0.5]])}
-    s = fig4_summary(e).loc["a"]
-    assert np.isclose(s["signed mean"], 1.0 / 6) and np.isclose(s["share too large"], 5 / 6)
-    assert s["min"] == -2.0 and np.isclose(s["mean 3-D"], np.mean(np.linalg.norm(e["a"], axis=1)))
-
-
 def test_the_paper_rule_is_optimistic_on_small_sets():
     """Choosing and judging on the same 90 points under-estimates the error on fresh points."""
     out = selection_bias([0, 1], base=Scenario(n_test=0, spacing=40.0))
@@ -82,20 +74,6 @@ def test_headline_numbers_of_the_default_scenario(all_test_points):
     assert err["improved"] < 1.15 * err["oracle"]
     assert err["opencv"] < 1.05 * err["oracle"]
     assert err["oracle"] <= err.min() + 1e-12
-
-
-def test_fig4_verdict_lines(default_data):
-    from stereocal.experiments import fit_methods
-
-    models = fit_methods(default_data, ["linear", "paper", "tsai"])
-    errors = {k: m.reconstruct_points(default_data.test) - default_data.test.world for k, m in models.items()}
-    lines = fig4_verdict(fig4_summary(errors))
-    assert len(lines) == 7
-    verdict = {line.split("] ")[1].split(":")[0] + ":" + line.split(":")[1][:12]: line[1:line.index("]")]
-               for line in lines}
-    assert any(v == "REPRODUCES" and "better than linear" in k for k, v in verdict.items())
-    # the linear model's errors are not mostly too large here: that claim does not reproduce
-    assert lines[0].startswith("[DOES NOT REPRODUCE]") and "too large" in lines[0]
 
 
 def test_held_out_errors_do_not_leak(default_data):

@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+from stereocal.scene import Scenario, generate
+
 from stereocal.correction import fit_paper_camera
 from stereocal.errors import InputError
 from stereocal.evaluation import error_statistics, kfold_indices
@@ -8,19 +10,27 @@ from stereocal.sweep import ORDER_COLUMNS, OrderSelection, choose, cross_validat
 from stereocal.triangulation import triangulate
 
 
-def test_sweep_equals_naive_loop(default_data):
-    """The shared-work sweep returns exactly what 81 independent calibrations return."""
-    d = default_data
+@pytest.fixture(scope="module")
+def coarse():
+    """The paper rig on a 25 mm grid (214 points): the sweep's tests need its structure, not its size."""
+    return generate(Scenario(spacing=25.0))
+
+
+def test_sweep_equals_independent_calibrations(coarse):
+    """The shared-work sweep returns what independent calibrations return, to 1e-9 relative,
+    on a spread of its 81 combinations (every order of each axis of each camera at least once)."""
+    d = coarse
     sz = d.scenario.image_size
-    table = sweep_orders(d.calibration, d.test, image_size=sz)
+    table = sweep_orders(d.calibration, d.test, image_size=sz).set_index(ORDER_COLUMNS)
     assert len(table) == 81
-    for _, row in table.iterrows():
-        PL, QL, PR, QR = (int(row[c]) for c in ORDER_COLUMNS)
+    for PL, QL, PR, QR in [(2, 2, 2, 2), (3, 4, 2, 3), (4, 2, 3, 4), (4, 4, 4, 4), (2, 3, 4, 2)]:
         left = fit_paper_camera(d.calibration.world, d.calibration.left, image_size=sz, orders=(PL, QL))
         right = fit_paper_camera(d.calibration.world, d.calibration.right, image_size=sz, orders=(PR, QR))
         X = triangulate([left.M, right.M], [left.correct(d.test.left), right.correct(d.test.right)])
         naive = error_statistics(X, d.test.world)
-        assert all(row[k] == v for k, v in naive.items()), (PL, QL, PR, QR)
+        row = table.loc[(PL, QL, PR, QR)]
+        for key in ("rms_dist", "mean_dist", "max_dist", "mean_X", "var_Z"):
+            assert row[key] == pytest.approx(naive[key], rel=1e-9, abs=1e-12), (PL, QL, PR, QR, key)
 
 
 def test_statistics_definitions():

@@ -6,7 +6,8 @@ from hypothesis import assume, given, settings
 from helpers import random_camera, seeds, world_cloud
 from stereocal.errors import DegenerateConfigurationError, InputError
 from stereocal.linear import normalize_projection
-from stereocal.triangulation import triangulate, triangulation_system
+from stereocal.linear import normalize_projection as unit_m3
+from stereocal.triangulation import triangulate
 
 
 @pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])
@@ -38,6 +39,34 @@ def test_random_rigs_of_two_to_four_cameras(seed):
     assert np.abs(X - world).max() / np.abs(world).max() < 1e-7
 
 
+def stacked_system(Ms, pixels) -> np.ndarray:
+    """The 2C x 4 systems of eq. (9), one per point (the brute-force reference)."""
+    rows = []
+    for M, uv in zip(Ms, pixels):
+        M = unit_m3(M)
+        rows += [uv[:, :1] * M[2] - M[0], uv[:, 1:] * M[2] - M[1]]
+    return np.stack(rows, axis=1)
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.3, 3.0])
+@pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])
+def test_normal_equations_equal_the_svd_of_the_stacked_system(method, noise):
+    """The closed-form solve of the normal equations gives what an SVD of eq. (9)'s stacked system
+    gives, to 1e-12 relative, for three cameras (H&Z Sec. 12.2)."""
+    rng = np.random.default_rng(7)
+    cams = [random_camera(rng, distortion_scale=0) for _ in range(3)]
+    world = world_cloud(rng, cams[0], 200)
+    pixels = [c.project(world) + rng.normal(0, noise, (200, 2)) for c in cams]
+    A = stacked_system([c.M for c in cams], pixels)
+    if method == "homogeneous":
+        Xh = np.linalg.svd(A)[2][:, -1]
+        ref = Xh[:, :3] / Xh[:, 3:]
+    else:
+        ref = np.stack([np.linalg.lstsq(a[:, :3], -a[:, 3], rcond=None)[0] for a in A])
+    X = triangulate([c.M for c in cams], pixels, method=method)
+    assert np.abs(X - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
 @pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])
 def test_solution_minimises_its_own_cost(default_data, method):
     """No nearby point has a smaller residual of the stacked eq. (9) than the solution."""
@@ -45,12 +74,12 @@ def test_solution_minimises_its_own_cost(default_data, method):
     Ms = [d.left.M, d.right.M]
     pixels = [d.calibration.left[:30], d.calibration.right[:30]]
     X = triangulate(Ms, pixels, method=method)
-    A, _ = triangulation_system(Ms, pixels)
+    A = stacked_system(Ms, pixels)
     Xh = np.column_stack([X, np.ones(len(X))])
 
     def cost(Xh):  # homogeneous: the residual of the unit vector; inhomogeneous: with w = 1
         v = Xh / np.linalg.norm(Xh, axis=1, keepdims=True) if method == "homogeneous" else Xh
-        return np.einsum("nij,nj->ni", A, v).__pow__(2).sum(axis=1)
+        return (np.einsum("nij,nj->ni", A, v) ** 2).sum(axis=1)
 
     rng = np.random.default_rng(0)
     for step in (1e-3, 1e-1, 10.0):

@@ -43,7 +43,8 @@ import pandas as pd
 
 from .camera import project
 from .correction import (PaperOptions, check_calibration_points, effective_n_central, fit_order_family,
-                         fit_paper_camera, n_terms)
+                         fit_paper_camera)
+from .polynomial import n_terms
 from .errors import IllConditionedError, InputError
 from .evaluation import error_statistics, kfold_indices
 from .triangulation import camera_normal_terms, solve_normal_terms

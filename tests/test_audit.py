@@ -17,7 +17,7 @@ import pytest
 
 from stereocal import audit
 from stereocal.camera import Intrinsics, projection_matrix, rotation_from_axis_angle
-from stereocal.correction import n_terms
+from stereocal.polynomial import n_terms
 from stereocal.errors import DataFileError, InputError
 from stereocal.evaluation import error_statistics
 from stereocal.plots import finding_line, findings_for_display, format_quantity

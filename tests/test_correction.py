@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from stereocal.correction import (PaperCamera, PaperOptions, Scaling, central_points, design_condition, design_matrix,
-                                  effective_n_central, fit_axis_polynomial, fit_paper_camera,
-                                  monomial_exponents, n_terms)
+from stereocal.correction import PaperCamera, PaperOptions, central_points, effective_n_central, fit_paper_camera
+from stereocal.polynomial import (Scaling, design_condition, design_matrix, fit_axis_polynomial, monomial_exponents,
+                                  n_terms)
 from stereocal.errors import IllConditionedError, InputError
 from stereocal.linear import dlt_conditioning, fit_dlt, hartley_transforms, normalize_projection
 from stereocal.camera import project

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..correction import Scaling, monomial_exponents, n_terms
+from ..polynomial import Scaling, monomial_exponents, n_terms
 from ..errors import InputError
 from .transcription import (COEFFICIENT_VECTORS, coefficient_multiplier, half_unit, printed_coefficients,
                             printed_value, vector_order)
@@ -62,7 +62,7 @@ def term_sizes(values: pd.DataFrame, name: str, *, basis: str = "tensor", coordi
     ----------
     name : {"A1", "B1", "A2", "B2"}
     basis : {"tensor", "total"}
-        Reading of eq. (7) (:func:`stereocal.correction.monomial_exponents`).
+        Reading of eq. (7) (:func:`stereocal.polynomial.monomial_exponents`).
     coordinates : {"raw", "scaled"}
         ``"raw"``: the powers are of raw pixels, as eq. (7) is written;
         ``"scaled"``: of pixels centred on the image centre and divided by the

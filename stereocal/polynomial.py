@@ -1,0 +1,256 @@
+"""The error polynomials of eq. (7): their basis, the scaling of their variables, their fits.
+
+    delta_u = sum a_ik u^i v^k  (order P),    delta_v = sum b_ik u^i v^k  (order Q).
+
+Two readings of the basis of eq. (7) are offered:
+
+``"tensor"`` (default)
+    ``i, k = 0..P`` independently: ``(P + 1)^2`` terms. This is what the summation
+    limits of eq. (7) and of the Section 4 formulas say, and the printed B1
+    (Q = 2) has exactly 9 = 3^2 numbers; the printed A1, A2, B2 (order 3) have 14,
+    closer to 16 = 4^2 than to 10.
+``"total"``
+    ``i + k <= P``: ``(P + 1)(P + 2)/2`` terms. The abstract's "10 correction
+    parameters" matches a total-degree cubic.
+
+The paper does not say in which coordinates the powers are taken. By default the
+pixels are centred on the image centre and scaled to ``[-1, 1]``
+(:class:`Scaling`); ``scaling="raw"`` keeps raw pixels, whose powers up to
+``u^4 v^4 ~ 1e26`` make the least squares hopelessly ill-conditioned (every fit
+reports the condition number of its design matrix).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .errors import IllConditionedError, InputError
+from .validation import as_points
+
+__all__ = ["BASES", "SCALINGS", "MAX_CONDITION", "Scaling", "monomial_exponents", "n_terms", "design_matrix",
+           "design_from_exponents", "design_condition", "AxisPolynomial", "fit_axis_polynomial",
+           "graded_exponents", "fit_axis_polynomials", "ErrorModel"]
+
+BASES = ("tensor", "total")
+SCALINGS = ("image", "bbox", "raw")
+#: Design matrices with a larger 2-norm condition number are refused.
+MAX_CONDITION = 1e12
+
+@dataclass(frozen=True)
+class Scaling:
+    """Affine map of pixels to the polynomial's variables: ``((u - cu)/su, (v - cv)/sv)``."""
+
+    cu: float = 0.0
+    cv: float = 0.0
+    su: float = 1.0
+    sv: float = 1.0
+
+    def apply(self, uv: np.ndarray) -> np.ndarray:
+        return np.column_stack([(uv[:, 0] - self.cu) / self.su, (uv[:, 1] - self.cv) / self.sv])
+
+    @classmethod
+    def make(cls, kind: str, image_size=None, uv: np.ndarray | None = None) -> "Scaling":
+        """``"image"``: image centre and half-size; ``"bbox"``: the points' bounding box;
+        ``"raw"``: identity (raw pixels)."""
+        if kind == "raw":
+            return cls()
+        if kind == "image":
+            if image_size is None:
+                raise InputError("image_size: needed for scaling='image' (or use scaling='bbox')")
+            w, h = image_size
+            return cls(w / 2.0, h / 2.0, w / 2.0, h / 2.0)
+        if kind == "bbox":
+            lo, hi = uv.min(axis=0), uv.max(axis=0)
+            half = np.maximum((hi - lo) / 2.0, 1e-12)
+            return cls(*((lo + hi) / 2.0), *half)
+        raise InputError(f"scaling: expected 'image', 'bbox' or 'raw', got {kind!r}")
+
+
+def monomial_exponents(order: int, basis: str = "tensor") -> np.ndarray:
+    """Exponents ``(i, k)`` of the terms ``u^i v^k`` of eq. (7), shape ``(n_terms, 2)``.
+
+    Ordered by total degree, then by decreasing power of u.
+    """
+    if basis not in BASES:
+        raise InputError(f"basis: expected one of {BASES}, got {basis!r}")
+    if int(order) != order or order < 0:
+        raise InputError(f"order: must be a non-negative integer, got {order!r}")
+    return _exponents(int(order), basis)
+
+
+@functools.lru_cache(maxsize=None)
+def _exponents(order: int, basis: str) -> np.ndarray:
+    pairs = [(i, k) for i in range(order + 1) for k in range(order + 1)
+             if basis == "tensor" or i + k <= order]
+    pairs.sort(key=lambda p: (p[0] + p[1], -p[0]))
+    out = np.array(pairs, dtype=int)
+    out.flags.writeable = False  # cached: shared by every caller
+    return out
+
+
+def n_terms(order: int, basis: str = "tensor") -> int:
+    return len(monomial_exponents(order, basis))
+
+
+def design_matrix(uv: np.ndarray, order: int, basis: str, scaling: Scaling) -> np.ndarray:
+    """Columns ``s^i t^k`` of the scaled pixels ``(s, t)`` for each term of eq. (7)."""
+    return design_from_exponents(scaling.apply(uv), monomial_exponents(order, basis))
+
+
+def design_from_exponents(st: np.ndarray, exps: np.ndarray) -> np.ndarray:
+    """Columns ``s^i t^k`` of already scaled pixels ``st`` for the exponents ``exps`` ``(T, 2)``.
+
+    Vectorised: powers are computed once per variable and combined by indexing.
+    """
+    order = int(exps.max()) if len(exps) else 0
+    powers = np.empty((2, len(st), order + 1))  # by repeated products: cheaper than ** per power
+    powers[:, :, 0] = 1.0
+    for p in range(1, order + 1):
+        powers[:, :, p] = powers[:, :, p - 1] * st.T
+    return powers[0][:, exps[:, 0]] * powers[1][:, exps[:, 1]]
+
+
+def design_condition(uv, order: int, basis: str = "tensor", scaling: Scaling = Scaling()) -> float:
+    """2-norm condition number of the design matrix of eq. (7) for these pixels."""
+    uv = as_points(uv, "uv", 2)
+    return float(np.linalg.cond(design_matrix(uv, order, basis, scaling)))
+
+
+@dataclass(frozen=True, eq=False)
+class AxisPolynomial:
+    """One fitted polynomial of eq. (7): ``delta(u, v) = sum c_j s^i_j t^k_j``."""
+
+    order: int
+    basis: str
+    coef: np.ndarray
+    scaling: Scaling
+    condition: float
+
+    @property
+    def exponents(self) -> np.ndarray:
+        return monomial_exponents(self.order, self.basis)
+
+    def __call__(self, uv) -> np.ndarray:
+        uv = as_points(uv, "pixels", 2)
+        return design_matrix(uv, self.order, self.basis, self.scaling) @ self.coef
+
+    def to_dict(self) -> dict:
+        s = self.scaling
+        return {"order": self.order, "basis": self.basis,
+                "exponents": self.exponents.tolist(), "coef": self.coef.tolist(),
+                "scaling": {"cu": s.cu, "cv": s.cv, "su": s.su, "sv": s.sv}, "condition": self.condition}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "AxisPolynomial":
+        """The polynomial :meth:`to_dict` wrote; the coefficient count must match order and basis."""
+        order, basis = int(d["order"]), str(d["basis"])
+        coef = np.asarray(d["coef"], dtype=float)
+        if coef.shape != (n_terms(order, basis),) or not np.isfinite(coef).all():
+            raise InputError(f"coef: expected {n_terms(order, basis)} finite coefficients for order {order} "
+                             f"({basis} basis), got {coef.size}")
+        scaling = Scaling(**{k: float(d["scaling"][k]) for k in ("cu", "cv", "su", "sv")})
+        return cls(order, basis, coef, scaling, float(d.get("condition", np.nan)))
+
+
+def fit_axis_polynomial(uv: np.ndarray, target: np.ndarray, order: int, *, basis: str = "tensor",
+                        scaling: Scaling = Scaling(), max_condition: float = MAX_CONDITION,
+                        name: str = "delta") -> AxisPolynomial:
+    """Least-squares fit of one error polynomial (eq. 7) to ``target`` at pixels ``uv``.
+
+    Raises
+    ------
+    IllConditionedError
+        If there are fewer points than coefficients, or the design matrix's
+        condition number exceeds ``max_condition``.
+    """
+    fitted, failures = fit_axis_polynomials(uv, np.asarray(target, dtype=float)[:, None], [order], basis=basis,
+                                            scaling=scaling, max_condition=max_condition, names=(name,))
+    if failures:
+        raise IllConditionedError(failures[order])
+    return fitted[order][0]
+
+
+@functools.lru_cache(maxsize=None)
+def graded_exponents(order: int, basis: str) -> tuple[np.ndarray, dict]:
+    """Exponents of ``order`` ordered so that every lower order's terms come first, and, for every
+    order up to it, the positions of its terms (in :func:`monomial_exponents` order) among them."""
+    exps = monomial_exponents(order, basis)
+    key = exps.max(axis=1) if basis == "tensor" else exps.sum(axis=1)
+    graded = exps[np.lexsort((-exps[:, 0], exps.sum(axis=1), key))]
+    graded.flags.writeable = False
+    index = {tuple(e): k for k, e in enumerate(graded.tolist())}
+    positions = {p: np.array([index[tuple(e)] for e in monomial_exponents(p, basis).tolist()])
+                 for p in range(order + 1)}
+    return graded, positions
+
+
+def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: str = "tensor",
+                         scaling: Scaling = Scaling(), max_condition: float = MAX_CONDITION,
+                         names=("delta",)) -> tuple[dict, dict]:
+    """Least-squares fits of eq. (7) to each column of ``targets`` at every order, from one factorisation.
+
+    The terms of the largest order are ordered so that each lower order's come
+    first (:func:`graded_exponents`); one QR decomposition of that design matrix gives
+    every order's least squares (its leading triangular block) and its exact
+    condition number (the singular values of that block), for all targets at
+    once. Where the condition number is so large that a pseudo-inverse would
+    truncate singular values (only with ``max_condition`` raised beyond about
+    1e13), the order is fitted by SVD as ``numpy.linalg.lstsq`` does.
+
+    Returns
+    -------
+    fitted : dict
+        Order -> one :class:`AxisPolynomial` per column of ``targets``.
+    failures : dict
+        Order -> why it cannot be fitted (fewer points than coefficients, or a
+        condition number above ``max_condition``).
+    """
+    orders = sorted(set(int(o) for o in orders))
+    top, positions = graded_exponents(orders[-1], basis)
+    A = design_from_exponents(scaling.apply(uv), top)
+    Q, R = np.linalg.qr(A)
+    qt = Q.T @ targets
+    fitted, failures = {}, {}
+    for order in orders:
+        p = n_terms(order, basis)
+        if len(uv) < p:
+            failures[order] = (f"{names[0]}: order {order} ({basis} basis) has {p} coefficients but only "
+                               f"{len(uv)} points to fit them; lower the order or add points")
+            continue
+        s = np.linalg.svd(R[:p, :p], compute_uv=False)
+        cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+        if not cond <= max_condition:
+            failures[order] = (f"{names[0]}: the order-{order} design matrix has condition number {cond:.2e} > "
+                               f"{max_condition:.0e}; the coefficients cannot be trusted (scale the coordinates "
+                               "or lower the order)")
+            continue
+        if cond * max(len(uv), p) * np.finfo(float).eps < 1:
+            coef = scipy.linalg.solve_triangular(R[:p, :p], qt[:p])[positions[order]]
+        else:
+            exps = monomial_exponents(order, basis)
+            coef = np.linalg.lstsq(design_from_exponents(scaling.apply(uv), exps), targets, rcond=None)[0]
+        fitted[order] = [AxisPolynomial(order, basis, coef[:, k].copy(), scaling, cond)
+                         for k in range(targets.shape[1])]
+    return fitted, failures
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorModel:
+    """The pair of polynomials ``(delta_u, delta_v)`` of eqs. (6)-(7) for one camera."""
+
+    du: AxisPolynomial
+    dv: AxisPolynomial
+
+    def __call__(self, uv) -> np.ndarray:
+        """The imaging error ``(delta_u, delta_v)`` at observed pixels."""
+        uv = as_points(uv, "pixels", 2)
+        return np.column_stack([self.du(uv), self.dv(uv)])
+
+    def correct(self, uv) -> np.ndarray:
+        """Ideal pixels ``(u + delta_u, v + delta_v)`` (eq. 6)."""
+        uv = as_points(uv, "pixels", 2)
+        return uv + self(uv)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import assume
 from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from stereocal.camera import Camera, Distortion, Intrinsics, rotation_from_axis_angle
 
@@ -26,4 +28,38 @@ def world_cloud(rng: np.random.Generator, camera: Camera, n: int = 60) -> np.nda
     return (cam - camera.t) @ camera.R
 
 
-seeds = st.integers(min_value=0, max_value=2**32 - 1)
+
+
+def _floats(lo: float, hi: float):
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def cameras(draw, *, distortion_scale: float = 1.0) -> Camera:
+    """A Hypothesis strategy: a camera about 500 units from the origin with a random lens.
+
+    Every parameter is drawn by Hypothesis (so a failing example shrinks to a
+    simple camera), in the ranges of :func:`random_camera`.
+    """
+    f = draw(_floats(800, 4000))
+    intr = Intrinsics(f * draw(_floats(0.9, 1.1)), f, draw(_floats(600, 1000)), draw(_floats(400, 700)))
+    R = rotation_from_axis_angle([draw(_floats(-1.0, 1.0)) for _ in range(3)])
+    t = np.array([draw(_floats(-20, 20)), draw(_floats(-20, 20)), draw(_floats(400, 600))])
+    dist = Distortion(k1=draw(_floats(-0.3, 0.1)), k2=draw(_floats(-0.05, 0.1)), p1=draw(_floats(-1e-3, 1e-3)),
+                      p2=draw(_floats(-1e-3, 1e-3)), k3=draw(_floats(-0.01, 0.01))).scaled(distortion_scale)
+    return Camera(intr, R, t, dist, (1600, 1200))
+
+
+@st.composite
+def camera_and_points(draw, *, n: int = 40, distortion_scale: float = 1.0) -> tuple[Camera, np.ndarray]:
+    """A camera (:func:`cameras`) and ``n`` world points in general position in a box in front of it,
+    all drawn by Hypothesis (degenerate clouds, nearly coplanar or with points closer than 1 unit,
+    are rejected: no calibration can use them)."""
+    camera = draw(cameras(distortion_scale=distortion_scale))
+    unit = draw(arrays(np.float64, (n, 3), elements=st.floats(0.0, 1.0, allow_nan=False), fill=st.nothing()))
+    cam = np.column_stack([0.6 * unit[:, 0] - 0.3, 0.5 * unit[:, 1] - 0.25, np.ones(n)]) * (400 + 300 * unit[:, 2:])
+    world = (cam - camera.t) @ camera.R
+    spread = np.linalg.svd(world - world.mean(axis=0), compute_uv=False)
+    gaps = np.linalg.norm(world[:, None] - world[None], axis=2) + np.eye(n) * 1e9
+    assume(spread[-1] > 0.05 * spread[0] and gaps.min() > 1.0)
+    return camera, world

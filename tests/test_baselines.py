@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from stereocal.baselines import (OPENCV_STARTS, OpenCVCamera, TsaiCamera, fit_opencv_camera,
                                  fit_tsai_camera)
@@ -17,7 +18,7 @@ from stereocal.linear import decompose_projection, fit_dlt
 from stereocal.methods import RigModel, fit_method
 from stereocal.scene import PAPER_IMAGE_SIZE, paper_rig
 
-from helpers import random_camera, seeds, world_cloud
+from helpers import camera_and_points, random_camera, world_cloud
 
 MYPTV_POINTS = Path(__file__).resolve().parents[1] / "data" / "real" / "myptv_example" / "points.csv"
 
@@ -107,13 +108,11 @@ def test_tsai_recovers_truth_at_zero_noise(clean_data, which, refine):
 
 
 @settings(max_examples=20, deadline=None)
-@given(seed=seeds)
-def test_tsai_exact_on_random_cameras(seed):
-    rng = np.random.default_rng(seed)
-    cam = random_camera(rng)
-    world = world_cloud(rng, cam, 40)
+@given(camera_and_points(n=40), st.floats(-0.2, 0.3))
+def test_tsai_exact_on_random_cameras(rig, kappa):
+    cam, world = rig
     f = cam.intrinsics.fy
-    truth = TsaiCamera(f=f, kappa1=rng.uniform(-0.2, 0.3) / f**2, sx=cam.intrinsics.fx / f,
+    truth = TsaiCamera(f=f, kappa1=kappa / f**2, sx=cam.intrinsics.fx / f,
                        R=cam.R, T=cam.t, center=(cam.intrinsics.cx, cam.intrinsics.cy))
     fit = fit_tsai_camera(world, truth.project(world), image_size=cam.image_size, center=truth.center)
     assert_same_tsai(fit, truth, 1e-8)

@@ -7,26 +7,22 @@ from stereocal.camera import (Camera, Distortion, Intrinsics, distort_pixels, pr
                               rotation_from_axis_angle, undistort_pixels)
 from stereocal.errors import ConvergenceError, InputError, StereocalError
 
-from helpers import random_camera, seeds, world_cloud
+from helpers import camera_and_points
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=seeds)
-def test_projection_matches_opencv(seed):
-    rng = np.random.default_rng(seed)
-    cam = random_camera(rng)
-    world = world_cloud(rng, cam)
+@given(camera_and_points(n=60))
+def test_projection_matches_opencv(rig):
+    cam, world = rig
     rvec, _ = cv2.Rodrigues(cam.R)
     ref, _ = cv2.projectPoints(world, rvec, cam.t, cam.K, cam.distortion.as_opencv())
     assert np.abs(cam.project(world) - ref[:, 0]).max() < 1e-6
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=seeds)
-def test_undistortion_matches_opencv_and_round_trips(seed):
-    rng = np.random.default_rng(seed)
-    cam = random_camera(rng)
-    world = world_cloud(rng, cam)
+@given(camera_and_points(n=60))
+def test_undistortion_matches_opencv_and_round_trips(rig):
+    cam, world = rig
     observed = cam.project(world)
     ideal = cam.project(world, distort=False)
     ours = cam.undistort(observed)

@@ -7,7 +7,7 @@ from stereocal.errors import DegenerateConfigurationError, IllConditionedError, 
 from stereocal.camera import project as project_points
 from stereocal.linear import decompose_projection, fit_dlt, normalize_projection
 
-from helpers import random_camera, seeds, world_cloud
+from helpers import camera_and_points, cameras
 
 
 def same_up_to_scale(A, B):
@@ -29,11 +29,9 @@ def test_paper_formulation_fixes_m34(pinhole_data):
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=seeds)
-def test_dlt_exact_on_random_cameras(seed):
-    rng = np.random.default_rng(seed)
-    cam = random_camera(rng)
-    world = world_cloud(rng, cam, 30)
+@given(camera_and_points(n=30))
+def test_dlt_exact_on_random_cameras(rig):
+    cam, world = rig
     for method in ("m34", "normalized"):
         M = fit_dlt(world, cam.project(world, distort=False), formulation=method)
         assert same_up_to_scale(M, cam.M) < 1e-9
@@ -42,10 +40,8 @@ def test_dlt_exact_on_random_cameras(seed):
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=seeds)
-def test_decompositions_agree_with_truth_and_opencv(seed):
-    rng = np.random.default_rng(seed)
-    cam = random_camera(rng)
+@given(cameras())
+def test_decompositions_agree_with_truth_and_opencv(cam):
     M = -3.7 * cam.M  # any scale and sign
     ref_K, ref_R, ref_C = cv2.decomposeProjectionMatrix(M)[:3]
     ref_K = ref_K / ref_K[2, 2]

@@ -1,5 +1,6 @@
 """The committed notebooks are executed: nbval can only compare outputs that are stored."""
 
+import re
 from pathlib import Path
 
 import nbformat
@@ -8,8 +9,11 @@ import pytest
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9]*.ipynb"))
 
 
-def test_there_are_notebooks():
-    assert len(NOTEBOOKS) >= 9
+def test_every_notebook_of_the_readme_is_there():
+    """The README's table of notebooks and the notebooks folder list the same study."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    listed = sorted(set(re.findall(r"^\| `(\d\d_[a-z0-9_]+)` \|", readme, flags=re.M)))
+    assert listed == [p.stem for p in NOTEBOOKS]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)

@@ -3,7 +3,9 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 
-from helpers import random_camera, seeds, world_cloud
+from hypothesis import strategies as st
+
+from helpers import camera_and_points, cameras, random_camera, world_cloud
 from stereocal.errors import DegenerateConfigurationError, InputError
 from stereocal.linear import normalize_projection
 from stereocal.linear import normalize_projection as unit_m3
@@ -29,11 +31,9 @@ def test_agrees_with_opencv_on_noisy_points(default_data):
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=seeds)
-def test_random_rigs_of_two_to_four_cameras(seed):
-    rng = np.random.default_rng(seed)
-    cams = [random_camera(rng) for _ in range(int(rng.integers(2, 5)))]
-    world = world_cloud(rng, cams[0], 40)
+@given(st.lists(cameras(distortion_scale=0.0), min_size=2, max_size=4), camera_and_points(n=40))
+def test_random_rigs_of_two_to_four_cameras(cams, rig):
+    world = rig[1]
     assume(min(np.linalg.norm(a.center - b.center) for a in cams for b in cams if a is not b) > 50)
     X = triangulate([c.M for c in cams], [c.project(world, distort=False) for c in cams])
     assert np.abs(X - world).max() / np.abs(world).max() < 1e-7

@@ -92,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="time the methods against cv2.calibrateCamera")
     bench.add_argument("--json", metavar="OUT.json", help="also write the timings as JSON")
     bench.add_argument("--repeats", type=_positive_int, default=7, help="timed runs per case (default 7)")
-    bench.add_argument("--sizes", default="50,300,3000", help="point counts (default 50,300,3000)")
+    bench.add_argument("--sizes", default="50,300,3000,30000", help="point counts (default 50,300,3000,30000)")
     return parser
 
 

@@ -29,7 +29,6 @@ from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_c
                      hartley_transforms, normalize_projection, refit_dlt)
 from .polynomial import (BASES, MAX_CONDITION, SCALINGS, AxisPolynomial, ErrorModel, Scaling, design_from_exponents,
                          fit_axis_polynomials, graded_exponents)
-from .polynomial import monomial_exponents, n_terms  # noqa: F401  TEMPORARY: until the audit imports from .polynomial
 from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
                          check_not_coplanar, check_same_length)
 

@@ -19,7 +19,7 @@ __all__ = ["save_figure", "use_study_style", "plot_rig_3d", "plot_distortion_fie
            "plot_residual_field", "plot_error_fields", "plot_order_heatmaps", "plot_signed_errors",
            "plot_image_points", "plot_scan", "plot_residual_vs_radius", "plot_image_residuals", "plot_ratio_intervals",
            "plot_ratio_heatmap", "plot_m13_scan", "plot_block_in_image", "plot_term_sizes", "for_display",
-           "format_quantity", "findings_for_display", "finding_line",
+           "format_quantity", "findings_for_display", "finding_line", "plot_cost",
            "METHOD_COLORS",
            "METHOD_MARKERS", "METHOD_LABELS"]
 
@@ -553,3 +553,48 @@ def finding_line(finding, *, significant: int = 4) -> str:
     reference = format_quantity(finding.reference, finding.tolerance, significant=significant)
     return (f"[{finding.verdict.upper()}] {finding.check}: {value}{unit} "
             f"(against {reference}{tol}{unit}; the paper: {finding.claim})")
+
+
+#: Colour, marker and label of each method of the benchmark (:mod:`stereocal.bench`).
+_COST_STYLE = {
+    "linear": ("linear", "linear (DLT), one camera"),
+    "paper": ("paper", "paper's method P=3, Q=2, one camera"),
+    "sweep81": ("paper_fixed", "paper's 81-order sweep, stereo pair"),
+    "improved": ("improved", "improved variant, stereo pair"),
+    "tsai": ("tsai", "Tsai two-step, one camera"),
+    "opencv": ("opencv", "cv2.calibrateCamera, one call"),
+}
+
+
+def plot_cost(rows: list, *, title: str | None = None):
+    """Median wall time against the number of points (log-log, bars from the fastest to the
+    slowest run), and the ratio of each median to OpenCV's at the same number of points."""
+    fig, (ax_t, ax_r) = plt.subplots(1, 2, figsize=(12, 4.8))
+    for name, (style, label) in _COST_STYLE.items():
+        mine = sorted((r for r in rows if r["method"] == name), key=lambda r: r["n_points"])
+        if not mine:
+            continue
+        n = np.array([r["n_points"] for r in mine])
+        med = np.array([r["median_s"] for r in mine])
+        err = np.array([[m - r["min_s"], r["max_s"] - m] for m, r in zip(med, mine)]).T
+        kw = dict(color=METHOD_COLORS[style], marker=METHOD_MARKERS[style], ms=5, lw=1.3, label=label)
+        ax_t.errorbar(n, med, yerr=err, capsize=3, **kw)
+        if all("ratio_to_opencv" in r for r in mine):
+            ax_r.plot(n, [r["ratio_to_opencv"] for r in mine], **kw)
+    sizes = sorted({r["n_points"] for r in rows})
+    for ax in (ax_t, ax_r):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(sizes, [str(n) for n in sizes])
+        ax.minorticks_off()
+        ax.set_xlabel("number of calibration points")
+    ax_t.set_ylabel("wall time per run (s)")
+    ax_t.set_title("How long does one calibration take?")
+    ax_t.legend(loc="upper left", fontsize=8)
+    ax_r.axhline(1.0, color=METHOD_COLORS["opencv"], lw=1, ls="--")
+    ax_r.set_ylabel("median time / cv2.calibrateCamera median")
+    ax_r.set_title("How many OpenCV calibrations is that? (markers as left)")
+    fig.suptitle(title or "What does calibration cost? Median of repeated runs on this machine "
+                 "(bars: fastest to slowest run)")
+    fig.tight_layout()
+    return fig

@@ -168,14 +168,21 @@ def _combination_errors(families, points, orders) -> dict:
         per_camera.append((pairs, terms))
     if any(not pairs for pairs, _ in per_camera):
         return {}
-    total = per_camera[0][1]
-    for _, terms in per_camera[1:]:  # every combination: a sum over the cameras
-        total = (total[:, :, None] + terms[:, None, :]).reshape(10, -1, len(points))
-    ok = seen.sum(axis=0) >= 2
-    errors = np.full((total.shape[1], len(points), 3), np.nan)
-    errors[:, ok] = solve_normal_terms(total[:, :, ok] if not ok.all() else total) - points.world[ok]
     combos = [sum(pqs, ()) for pqs in itertools.product(*(pairs for pairs, _ in per_camera))]
+    ok = np.flatnonzero(seen.sum(axis=0) >= 2)
+    errors = np.full((len(combos), len(points), 3), np.nan)
+    step = max(1, _COMBINED_POINTS // len(combos))  # a few million combined terms at a time
+    for start in range(0, len(ok), step):
+        idx = ok[start:start + step]
+        total = per_camera[0][1][:, :, idx]
+        for _, terms in per_camera[1:]:  # every combination: a sum over the cameras
+            total = (total[:, :, None] + terms[:, None][:, :, :, idx]).reshape(10, -1, len(idx))
+        errors[:, idx] = solve_normal_terms(total) - points.world[idx]
     return dict(zip(combos, errors))
+
+
+#: Points times combinations solved together by :func:`_combination_errors`.
+_COMBINED_POINTS = 250_000
 
 
 def _table(errors: dict, columns: list[str]) -> pd.DataFrame:

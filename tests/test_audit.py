@@ -190,6 +190,8 @@ def test_rounding_spread_of_an_entry_is_its_half_unit():
     assert audit.rounding_spread(lambda A: A[0, 0], M, 5e-4) == pytest.approx(5e-4)
     assert audit.rounding_spread(lambda A: A[0, 0] - A[1, 1], M, 5e-4) == pytest.approx(1e-3)
     assert audit.rounding_spread(lambda A: A[0, 0], M, 5e-4, skip=("m11",)) == 0.0
+    # several quantities from one evaluation: one spread each
+    assert audit.rounding_spread(lambda A: [A[0, 0], A[0, 0] - A[1, 1]], M, 5e-4) == pytest.approx([5e-4, 1e-3])
 
 
 # ---------------------------------------------------------------- a consistent camera

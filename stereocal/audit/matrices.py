@@ -40,7 +40,8 @@ def rounding_spread(fun: Callable[[np.ndarray], float], M, half_units, *, skip: 
     ``sum_ij |fun(M + h_ij e_ij) - fun(M - h_ij e_ij)| / 2`` over the entries
     (entries named in ``skip``, e.g. the unknown being solved for, are held fixed).
     A difference between a printed and a recomputed quantity smaller than this
-    can be rounding; a larger one cannot.
+    can be rounding; a larger one cannot. ``fun`` may return an array (several
+    quantities from one evaluation): the result is then one spread per element.
     """
     M = as_matrix(M, "M", (3, 4))
     h = np.broadcast_to(np.asarray(half_units, dtype=float), (3, 4))
@@ -53,8 +54,8 @@ def rounding_spread(fun: Callable[[np.ndarray], float], M, half_units, *, skip: 
             up, down = M.copy(), M.copy()
             up[i, j] += h[i, j]
             down[i, j] -= h[i, j]
-            total += abs(fun(up) - fun(down)) / 2.0
-    return float(total)
+            total = total + np.abs(np.asarray(fun(up)) - np.asarray(fun(down))) / 2.0
+    return float(total) if np.ndim(total) == 0 else total
 
 
 def closed_form_intrinsics(M) -> dict:
@@ -100,10 +101,12 @@ def intrinsics_comparison(values: pd.DataFrame, *, replace: dict | None = None) 
         h = matrix_half_units(values, cam)
         printed = printed_intrinsics(values, cam)
         cf, rn = closed_form_intrinsics(M), row_norm_intrinsics(M)
-        for name, p in zip(INTRINSIC_NAMES, (printed.fx, printed.fy, printed.cx, printed.cy)):
+        # one decomposition per perturbed M gives the spreads of all four parameters
+        spread_cf = rounding_spread(lambda A: [closed_form_intrinsics(A)[n] for n in INTRINSIC_NAMES], M, h)
+        spread_rn = rounding_spread(lambda A: [row_norm_intrinsics(A)[n] for n in INTRINSIC_NAMES], M, h)
+        for k, (name, p) in enumerate(zip(INTRINSIC_NAMES, (printed.fx, printed.fy, printed.cx, printed.cy))):
             own = half_unit(printed_row(values, name, cam)["printed_text"].split("=")[-1])
-            tol_cf = rounding_spread(lambda A, n=name: closed_form_intrinsics(A)[n], M, h) + own
-            tol_rn = rounding_spread(lambda A, n=name: row_norm_intrinsics(A)[n], M, h) + own
+            tol_cf, tol_rn = spread_cf[k] + own, spread_rn[k] + own
             rows.append({"camera": cam, "parameter": name, "printed": p,
                          "closed_form": cf[name], "diff_px": cf[name] - p, "rel_diff": (cf[name] - p) / p,
                          "rounding_px": tol_cf, "closed_form_consistent": abs(cf[name] - p) <= tol_cf,

@@ -162,10 +162,12 @@ def _check_vector(path, table: pd.DataFrame, name: str) -> None:
 
 def printed_row(values: pd.DataFrame, quantity: str, camera: str = "", index: str = "") -> pd.Series:
     """The row of one printed quantity (all its columns)."""
-    sel = values[(values["quantity"] == quantity) & (values["camera"] == camera) & (values["index"] == index)]
-    if len(sel) != 1:
-        raise InputError(f"values: no single row for {quantity}/{camera}/{index} (found {len(sel)})")
-    return sel.iloc[0]
+    # NumPy masks: the audit looks up thousands of rows, and pandas' own masks cost a millisecond each
+    found = np.flatnonzero((values["quantity"].to_numpy() == quantity) & (values["camera"].to_numpy() == camera)
+                           & (values["index"].to_numpy() == index))
+    if len(found) != 1:
+        raise InputError(f"values: no single row for {quantity}/{camera}/{index} (found {len(found)})")
+    return values.iloc[int(found[0])]
 
 
 def printed_value(values: pd.DataFrame, quantity: str, camera: str = "", index: str = "") -> float:

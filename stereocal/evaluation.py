@@ -19,7 +19,7 @@ from .camera import project
 from .errors import ConvergenceError, InputError, StereocalError
 
 __all__ = ["error_statistics", "distance_statistics", "kfold_indices", "default_folds", "reprojection_residuals",
-           "residual_space", "point_errors", "HeldOut", "held_out_errors", "test_set_errors", "outlier_threshold",
+           "residual_space", "point_errors", "HeldOut", "held_out_errors", "errors_on_test_set", "outlier_threshold",
            "paired_bootstrap", "decomposition_table", "rotation_angle_deg", "FIT_FAILURES"]
 
 #: What a calibration that cannot be fitted raises (numerical failures included).
@@ -186,7 +186,7 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, seed: in
     return HeldOut(errors, scheme, folds, tuple(failed))
 
 
-def test_set_errors(model, test) -> HeldOut:
+def errors_on_test_set(model, test) -> HeldOut:
     """The errors of a separate test set under a model fitted on other points."""
     try:
         errors = point_errors(model, test)

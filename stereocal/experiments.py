@@ -77,6 +77,25 @@ def scenario_with(base: Scenario, param: str, value) -> Scenario:
     return replace(base, **{param: value})
 
 
+def _scan(label: str, values: Sequence, seeds: Sequence[int], make_data, methods_for, *, on: str = "test",
+          progress: bool = False) -> pd.DataFrame:
+    """The loop of every scan: for each value and seed, ``make_data(value, seed)`` judged by the methods
+    ``methods_for(value)``. A long table: ``param, value, seed, method``, the error statistics and the
+    sizes of the calibration and test sets."""
+    frames = []
+    values = list(values)
+    for i, value in enumerate(values):
+        for seed in seeds:
+            data = make_data(value, int(seed))
+            table = evaluate_methods(data, methods_for(value), on=on)
+            frames.append(table.assign(param=label, value=value, seed=int(seed), n_calibration=len(data.calibration),
+                                       n_test=len(getattr(data, on))))
+        if progress:
+            print(f"{label} = {value}: {i + 1}/{len(values)} values done ({len(seeds)} seeds each)", flush=True)
+    out = pd.concat(frames, ignore_index=True)
+    return out[["param", "value", "seed"] + [c for c in out.columns if c not in ("param", "value", "seed")]]
+
+
 def scan(param: str, values: Sequence, methods=DEFAULT_METHODS, *, base: Scenario = Scenario(n_test=0),
          seeds: Sequence[int] = (0,), on: str = "test", progress: bool = False) -> pd.DataFrame:
     """Held-out error of each method as one scenario parameter varies, over seeds.
@@ -86,17 +105,8 @@ def scan(param: str, values: Sequence, methods=DEFAULT_METHODS, *, base: Scenari
     new draw of test points. Returns a long table: ``param, value, seed, method``
     and the error statistics.
     """
-    frames = []
-    values = list(values)
-    for i, value in enumerate(values):
-        for seed in seeds:
-            sc = replace(scenario_with(base, param, value), seed=int(seed))
-            table = evaluate_methods(generate(sc), methods, on=on)
-            frames.append(table.assign(param=param, value=value, seed=int(seed)))
-        if progress:
-            print(f"{param} = {value}: {i + 1}/{len(values)} values done ({len(seeds)} seeds each)", flush=True)
-    out = pd.concat(frames, ignore_index=True)
-    return out[["param", "value", "seed"] + [c for c in out.columns if c not in ("param", "value", "seed")]]
+    return _scan(param, values, seeds, lambda v, s: generate(replace(scenario_with(base, param, v), seed=s)),
+                 lambda v: methods, on=on, progress=progress)
 
 
 def summarise_scan(table: pd.DataFrame, stat: str = "mean_dist") -> pd.DataFrame:
@@ -122,23 +132,10 @@ def fit_methods(data: SyntheticStereo, methods=DEFAULT_METHODS, *, quiet: bool =
 def scan_options(option: str, values: Sequence, method: str = "paper", *, fixed: dict | None = None,
                  base: Scenario = Scenario(n_test=0), seeds: Sequence[int] = (0,), on: str = "test",
                  progress: bool = False) -> pd.DataFrame:
-    """Held-out error of one method as one of its options varies, over seeds.
-
-    Same long-table layout as :func:`scan`, with ``param = option`` and the
-    method label ``method``; ``value`` holds the option's value as text when it
-    is not a number (e.g. ``None`` for "all points").
-    """
-    frames = []
-    for seed in seeds:
-        data = generate(replace(base, seed=int(seed)))
-        methods = {str(v): (method, {**(fixed or {}), option: v}) for v in values}
-        table = evaluate_methods(data, methods, on=on)
-        frames.append(table.rename(columns={"method": "value"}).assign(param=option, seed=int(seed), method=method))
-        if progress:
-            print(f"seed {seed}: done ({len(values)} values of {option})", flush=True)
-    out = pd.concat(frames, ignore_index=True)
-    return out[["param", "value", "seed", "method"] + [c for c in out.columns
-                                                       if c not in ("param", "value", "seed", "method")]]
+    """Held-out error of one method as one of its options varies, over seeds: the layout of
+    :func:`scan`, with ``param = option`` and the method labelled ``method``."""
+    return _scan(option, values, seeds, lambda v, s: generate(replace(base, seed=s)),
+                 lambda v: {method: (method, {**(fixed or {}), option: v})}, on=on, progress=progress)
 
 
 def extrapolation_split(data: SyntheticStereo, calibration_extent: float) -> SyntheticStereo:
@@ -179,18 +176,8 @@ def scan_transform(name: str, values: Sequence, transform, methods=DEFAULT_METHO
                    progress: bool = False) -> pd.DataFrame:
     """Like :func:`scan`, but each value transforms the generated data (``transform(data, value)``),
     e.g. :func:`extrapolation_split` or :func:`off_surface_split`."""
-    frames = []
-    values = list(values)
-    for i, value in enumerate(values):
-        for seed in seeds:
-            data = transform(generate(replace(base, seed=int(seed))), value)
-            frames.append(evaluate_methods(data, methods).assign(param=name, value=value, seed=int(seed),
-                                                                 n_test=len(data.test),
-                                                                 n_calibration=len(data.calibration)))
-        if progress:
-            print(f"{name} = {value}: {i + 1}/{len(values)} values done ({len(seeds)} seeds each)", flush=True)
-    out = pd.concat(frames, ignore_index=True)
-    return out[["param", "value", "seed"] + [c for c in out.columns if c not in ("param", "value", "seed")]]
+    return _scan(name, values, seeds, lambda v, s: transform(generate(replace(base, seed=s)), v),
+                 lambda v: methods, progress=progress)
 
 
 def monte_carlo_tag(env: str = "STEREOCAL_FULL_MC") -> str:

@@ -16,7 +16,7 @@ import numpy as np
 from .camera import project
 from .errors import InputError, StereocalError
 from .evaluation import (FIT_FAILURES, default_folds, held_out_errors, outlier_threshold, reprojection_residuals,
-                         residual_space, test_set_errors)
+                         residual_space, errors_on_test_set)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
 from .points import MultiViewPoints
@@ -113,7 +113,7 @@ def _method_entry(name, points, *, sizes, folds, seed, test, options, dlt, progr
         if progress:
             progress()
     if test is not None:
-        entry = _errors_entry(test_set_errors(model, test), test, "test")
+        entry = _errors_entry(errors_on_test_set(model, test), test, "test")
         outside = outside_calibrated_region(model, test)
         if outside is not None:
             entry["test"]["outside_calibrated_region"] = int(outside.sum())

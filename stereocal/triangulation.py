@@ -148,19 +148,43 @@ def _solve_chunk(n: np.ndarray, method: str) -> np.ndarray:
             "Ms/pixels: the cameras see a point along the same ray (coincident cameras or a point on the "
             "baseline); it cannot be triangulated")
     if method == "homogeneous":
-        shift = 0.0
-        for _ in range(MAX_ITERATIONS):
-            shift = _rayleigh(n, x, shift)
-            new, _ = system.solve(shift)
-            step = max(float(np.max(np.abs(a - b))) for a, b in zip(new, x))
-            x = new
-            # convergence is quadratic: after a step of 1e-7 the error is far below 1e-12
-            if step <= QUADRATIC_STOP * max(float(np.max(np.abs(c))) for c in x):
-                break
+        x = _homogeneous(n, system, x, det, scale)
     X = np.stack(x, axis=-1)
     if not np.isfinite(X).all():
         raise DegenerateConfigurationError("pixels: a point triangulates to infinity (parallel rays)")
     return X
+
+
+def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
+    """The shifted-solve iteration of :func:`solve_normal_terms`, with an exact fallback.
+
+    Its fixed point is the smallest eigenvalue's eigenvector when that
+    eigenvalue is well below the next one, which interlacing bounds from below
+    by the smallest eigenvalue of N3, itself at least ``4 det(N3) / trace(N3)^2``.
+    Points for which the converged residual is not far below that bound, or
+    that did not converge (rays that do not meet: grossly wrong pixels), are
+    solved exactly, by an eigendecomposition of their 4x4 matrices.
+    """
+    shift = 0.0
+    for _ in range(MAX_ITERATIONS):
+        shift = _rayleigh(n, x, shift)
+        new, _ = system.solve(shift)
+        step = np.maximum(np.maximum(np.abs(new[0] - x[0]), np.abs(new[1] - x[1])), np.abs(new[2] - x[2]))
+        x = new
+        size = np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.abs(x[2]))
+        # convergence is quadratic: after a step of 1e-7 the error is far below 1e-12
+        if np.max(step) <= QUADRATIC_STOP * np.max(size):
+            break
+    bad = (step > QUADRATIC_STOP * size) | ~(_rayleigh(n, x, shift) <= 0.01 * 4.0 * det / (3.0 * scale) ** 2)
+    if bad.any():
+        N = np.empty((int(bad.sum()), 4, 4))
+        for k, (i, j) in enumerate(PACKED):
+            N[:, i, j] = N[:, j, i] = n[k][bad]
+        v = np.linalg.eigh(N)[1][:, :, 0]
+        x = tuple(np.where(bad, 0.0, c) for c in x)
+        for c in range(3):
+            x[c][bad] = v[:, c] / v[:, 3]
+    return x
 
 
 def triangulate(Ms, pixels, *, method: str = "homogeneous") -> np.ndarray:

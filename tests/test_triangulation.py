@@ -48,11 +48,12 @@ def stacked_system(Ms, pixels) -> np.ndarray:
     return np.stack(rows, axis=1)
 
 
-@pytest.mark.parametrize("noise", [0.0, 0.3, 3.0])
+# 300 px: rays far from meeting, solved by the exact fallback (an eigendecomposition of N), to 1e-9
+@pytest.mark.parametrize("noise, tolerance", [(0.0, 1e-12), (0.3, 1e-12), (3.0, 1e-12), (300.0, 1e-9)])
 @pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])
-def test_normal_equations_equal_the_svd_of_the_stacked_system(method, noise):
+def test_normal_equations_equal_the_svd_of_the_stacked_system(method, noise, tolerance):
     """The closed-form solve of the normal equations gives what an SVD of eq. (9)'s stacked system
-    gives, to 1e-12 relative, for three cameras (H&Z Sec. 12.2)."""
+    gives, for three cameras (H&Z Sec. 12.2)."""
     rng = np.random.default_rng(7)
     cams = [random_camera(rng, distortion_scale=0) for _ in range(3)]
     world = world_cloud(rng, cams[0], 200)
@@ -64,7 +65,7 @@ def test_normal_equations_equal_the_svd_of_the_stacked_system(method, noise):
     else:
         ref = np.stack([np.linalg.lstsq(a[:, :3], -a[:, 3], rcond=None)[0] for a in A])
     X = triangulate([c.M for c in cams], pixels, method=method)
-    assert np.abs(X - ref).max() <= 1e-12 * np.abs(ref).max()
+    assert np.abs(X - ref).max() <= tolerance * np.abs(ref).max()
 
 
 @pytest.mark.parametrize("method", ["homogeneous", "inhomogeneous"])

@@ -21,7 +21,7 @@ from .evaluation import error_statistics
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "scan_options", "extrapolation_split",
            "off_surface_split", "scan_transform",
-           "monte_carlo_seeds", "monte_carlo_tag", "selection_bias", "summarise_selection_bias"]
+           "monte_carlo_seeds", "monte_carlo_tag", "selection_bias", "summarise_selection_bias", "fig4_readings"]
 
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
@@ -178,6 +178,49 @@ def scan_transform(name: str, values: Sequence, transform, methods=DEFAULT_METHO
     e.g. :func:`extrapolation_split` or :func:`off_surface_split`."""
     return _scan(name, values, seeds, lambda v, s: transform(generate(replace(base, seed=s)), v),
                  lambda v: methods, progress=progress)
+
+
+def fig4_readings(factors: Sequence[float], *, base: Scenario = Scenario(n_test=0), seeds: Sequence[int] = (0,),
+                  n_central: int = 21) -> pd.DataFrame:
+    """The linear model's error under the two readings of the paper's Fig. 4, as the lens strength varies.
+
+    Reading A, "mean 3-D distance": the paper's DLT (eq. 5, ``m34 = 1``) fitted on
+    all calibration points, the mean distance of the reconstructed test points
+    (the normalised DLT beside it). Reading B, "signed bias" (notebook 05): the
+    DLT fitted on the central points only (Section 4, step 1), the signed error of
+    every reconstructed coordinate of the test points: its mean, the share of
+    coordinates too large and its 5th to 95th percentiles (Fig. 4 prints 1.8684 mm,
+    "most" too large, 0 to 3 mm). ``factors`` scale the default lens (negative:
+    the opposite distortion). One row per factor, means over ``seeds``.
+    """
+    from .correction import central_points
+    from .linear import fit_dlt
+    from .triangulation import triangulate
+
+    rows = []
+    for factor in factors:
+        per_seed = []
+        for seed in seeds:
+            data = generate(replace(scenario_with(base, "lens", factor), seed=int(seed)))
+            cal, test = data.calibration, data.test
+            centre = np.asarray(data.scenario.image_size) / 2.0
+
+            def error(fit_points, formulation):
+                Ms = [fit_dlt(cal.world[idx], uv[idx], formulation=formulation)
+                      for idx, uv in zip(fit_points, (cal.left, cal.right))]
+                return triangulate(Ms, [test.left, test.right]) - test.world
+
+            every = [np.arange(len(cal))] * 2
+            central = [central_points(uv, n_central, centre, cal.world) for uv in (cal.left, cal.right)]
+            signed = error(central, "m34")
+            per_seed.append([np.linalg.norm(error(every, "m34"), axis=1).mean(),
+                             np.linalg.norm(error(every, "normalized"), axis=1).mean(),
+                             signed.mean(), (signed > 0).mean(), *np.percentile(signed, [5, 95])])
+        a, a_norm, b, share, p5, p95 = np.mean(per_seed, axis=0)
+        rows.append({"lens factor": factor, "A: mean 3-D distance, m34 DLT (mm)": a,
+                     "A: normalised DLT (mm)": a_norm, "B: signed mean, central DLT (mm)": b,
+                     "B: share too large": share, "B: 5th percentile (mm)": p5, "B: 95th percentile (mm)": p95})
+    return pd.DataFrame(rows).set_index("lens factor")
 
 
 def monte_carlo_tag(env: str = "STEREOCAL_FULL_MC") -> str:

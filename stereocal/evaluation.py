@@ -237,11 +237,16 @@ def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
+def _intrinsic_rows(fx, fy, cx, cy) -> dict:
+    return {"alpha_x (px)": fx, "alpha_y (px)": fy, "u0 (px)": cx, "v0 (px)": cy}
+
+
 def decomposition_table(matrices: dict, truth=None, *, method: str = "rq"):
     """Intrinsics and pose decomposed from each named M, beside the truth if given.
 
-    Rows: ``fx, fy, cx, cy, skew`` (px), ``rotation error (deg)`` and
-    ``centre error (mm)`` against ``truth`` (a :class:`~stereocal.camera.Camera`).
+    Rows: the paper's symbols ``alpha_x, alpha_y, u0, v0`` (eq. 4; ``Intrinsics.fx, fy,
+    cx, cy`` in code) and ``skew`` (px), ``rotation error (deg)`` and ``centre error (mm)``
+    against ``truth`` (a :class:`~stereocal.camera.Camera`).
     """
     import pandas as pd
 
@@ -250,11 +255,11 @@ def decomposition_table(matrices: dict, truth=None, *, method: str = "rq"):
     cols = {}
     if truth is not None:
         i = truth.intrinsics
-        cols["truth"] = {"fx": i.fx, "fy": i.fy, "cx": i.cx, "cy": i.cy, "skew": 0.0,
+        cols["truth"] = {**_intrinsic_rows(i.fx, i.fy, i.cx, i.cy), "skew (px)": 0.0,
                          "rotation error (deg)": 0.0, "centre error (mm)": 0.0}
     for name, M in matrices.items():
         d = decompose_projection(M, method=method)
-        row = {"fx": d.fx, "fy": d.fy, "cx": d.cx, "cy": d.cy, "skew": d.skew}
+        row = {**_intrinsic_rows(d.fx, d.fy, d.cx, d.cy), "skew (px)": d.skew}
         if truth is not None:
             row["rotation error (deg)"] = rotation_angle_deg(d.R, truth.R)
             row["centre error (mm)"] = float(np.linalg.norm(d.center - truth.center))

@@ -15,6 +15,13 @@ Everything the printed numbers tell about that rig is used here:
   (``tz = m34/|m3|``, about 427 mm: the working distance);
 * an image of 3026 x 2166 pixels: twice the mean printed principal point.
 
+``rig="audited"`` (a :class:`Scenario` field) builds the rig from the values the
+audit of notebook 05 infers instead: ``m13`` of ``M_l`` such that the closed form
+of ref. [9] returns the printed ``u0`` (about -2088; the printed -197.312 repeats
+``m23``), and focal lengths ``sqrt(alpha^2 - c^2)`` (the printed ``alpha`` read as
+row norms ``|m_i|`` of ``M``). The default stays ``"printed"``: those are the only
+values the paper states; notebook 05 measures how little the choice changes.
+
 The lens (radial and tangential distortion) and the pixel noise are not in the
 paper; they are parameters of :class:`Scenario`, with defaults chosen so that the
 linear model's 3-D error lands near the paper's 1.87 mm (notebook 01).
@@ -32,7 +39,7 @@ from .points import MultiViewPoints
 
 __all__ = [
     "PAPER_M_LEFT", "PAPER_M_RIGHT", "PAPER_INTRINSICS_LEFT", "PAPER_INTRINSICS_RIGHT",
-    "PAPER_IMAGE_SIZE", "paper_rig", "cube_points", "visible_mask", "Scenario",
+    "PAPER_IMAGE_SIZE", "RIG_READINGS", "paper_rig", "cube_points", "visible_mask", "Scenario",
     "SyntheticStereo", "generate", "write_scenario", "describe_rig", "observe_points",
 ]
 
@@ -77,13 +84,40 @@ def _pose_from_printed(M: np.ndarray, intr: Intrinsics) -> tuple[np.ndarray, np.
     return R, t
 
 
+RIG_READINGS = ("printed", "audited")
+
+
+def _audited(M: np.ndarray, intr: Intrinsics, *, fix_m13: bool) -> tuple[np.ndarray, Intrinsics]:
+    """The audit's reading of one printed camera (notebook 05, parts 2 and 4).
+
+    ``m13`` solves ``u0 = m1 . m3 / |m3|^2`` (ref. [9]) for the printed ``u0``; the focal
+    lengths are ``sqrt(alpha^2 - c^2)``, the printed ``alpha`` read as ``|m_i|`` of an ``M``
+    scaled to ``|m_3| = 1`` (eq. 4: ``|m_1|^2 = alpha_x^2 + u0^2``).
+    """
+    M = M.copy()
+    if fix_m13:
+        m3 = M[2, :3]
+        M[0, 2] = (intr.cx * (m3 @ m3) - M[0, 0] * m3[0] - M[0, 1] * m3[1]) / m3[2]
+    focal = Intrinsics(fx=float(np.sqrt(intr.fx ** 2 - intr.cx ** 2)), fy=float(np.sqrt(intr.fy ** 2 - intr.cy ** 2)),
+                       cx=intr.cx, cy=intr.cy)
+    return M, focal
+
+
 def paper_rig(distortion_left: Distortion = DEFAULT_DISTORTION_LEFT,
               distortion_right: Distortion = DEFAULT_DISTORTION_RIGHT,
-              image_size: tuple[int, int] = PAPER_IMAGE_SIZE) -> tuple[Camera, Camera]:
-    """The left and right cameras of the paper's rig (see the module docstring)."""
+              image_size: tuple[int, int] = PAPER_IMAGE_SIZE, *, reading: str = "printed") -> tuple[Camera, Camera]:
+    """The left and right cameras of the paper's rig (see the module docstring).
+
+    ``reading`` is ``"printed"`` (the paper's values as printed) or ``"audited"`` (the
+    corrected ``m13`` of ``M_l`` and the focal lengths the audit infers).
+    """
+    if reading not in RIG_READINGS:
+        raise InputError(f"paper_rig: reading must be one of {RIG_READINGS}, got {reading!r}")
     cams = []
     for M, intr, dist in ((PAPER_M_LEFT, PAPER_INTRINSICS_LEFT, distortion_left),
                           (PAPER_M_RIGHT, PAPER_INTRINSICS_RIGHT, distortion_right)):
+        if reading == "audited":
+            M, intr = _audited(M, intr, fix_m13=M is PAPER_M_LEFT)
         R, t = _pose_from_printed(M, intr)
         cams.append(Camera(intr, R, t, dist, tuple(image_size)))
     return cams[0], cams[1]
@@ -147,6 +181,7 @@ class Scenario:
     image_size: tuple[int, int] = PAPER_IMAGE_SIZE
     n_test: int = 21
     margin: float = 5.0
+    rig: str = "printed"
 
     def with_(self, **changes) -> "Scenario":
         """A copy with some fields changed (``dataclasses.replace``)."""
@@ -185,7 +220,8 @@ def generate(scenario: Scenario = Scenario()) -> SyntheticStereo:
     among those both cameras see (``n_test = 0`` keeps them all).
     """
     rng = np.random.default_rng(scenario.seed)
-    left, right = paper_rig(scenario.distortion_left, scenario.distortion_right, scenario.image_size)
+    left, right = paper_rig(scenario.distortion_left, scenario.distortion_right, scenario.image_size,
+                            reading=scenario.rig)
 
     def observe(offset: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         pts, normals = cube_points(scenario.cube_size, scenario.spacing, offset=offset)

@@ -1,5 +1,8 @@
 import numpy as np
+import pytest
 
+from stereocal import audit
+from stereocal.errors import InputError
 from stereocal.linear import decompose_projection
 from stereocal.scene import (PAPER_INTRINSICS_LEFT, PAPER_M_LEFT, PAPER_M_RIGHT, Scenario, cube_points,
                              generate, paper_rig)
@@ -17,6 +20,27 @@ def test_rig_follows_the_printed_values():
         d = decompose_projection(cam.M)
         assert np.allclose([d.fx, d.fy, d.cx, d.cy],
                            [cam.intrinsics.fx, cam.intrinsics.fy, cam.intrinsics.cx, cam.intrinsics.cy])
+
+
+def test_audited_rig_is_the_camera_the_printed_rows_imply():
+    printed, audited = paper_rig(), paper_rig(reading="audited")
+    values = audit.load_paper_values()
+    hypothesis = audit.focal_length_hypothesis(values).set_index(["camera", "axis"])
+    for cam, M in zip(audited, (PAPER_M_LEFT, PAPER_M_RIGHT)):
+        m = cam.M / np.linalg.norm(cam.M[2, :3])
+        # rows 2 and 3 of the printed M do not involve m13: the audited camera reproduces their directions
+        for row in (1, 2):
+            assert np.allclose(m[row, :3] / np.linalg.norm(m[row, :3]), M[row, :3] / np.linalg.norm(M[row, :3]),
+                               atol=2e-3)
+        # the closed form of the audited M (ref. [9]) gives back the printed principal point
+        d = decompose_projection(cam.M, method="closed_form")
+        assert abs(d.cx - cam.intrinsics.cx) < 1e-6 and abs(d.cy - cam.intrinsics.cy) < 1e-6
+    # the focal lengths are the audit's sqrt(alpha^2 - c^2), and the right camera keeps its orientation
+    assert audited[0].intrinsics.fx == pytest.approx(hypothesis.loc[("left", "x"), "sqrt(alpha^2 - c^2)"], abs=1e-3)
+    assert np.allclose(audited[1].R, printed[1].R, atol=1e-6)
+    assert not np.allclose(audited[0].R, printed[0].R, atol=1e-2)  # the printed m13 rolls the left camera
+    with pytest.raises(InputError, match="reading"):
+        paper_rig(reading="measured")
 
 
 def test_cube_points_are_on_three_faces_without_duplicates():

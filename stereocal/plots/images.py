@@ -1,0 +1,195 @@
+"""Figures in the image and in the world: the rig, lens fields, residual fields."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..camera import distort_pixels
+from .style import METHOD_COLORS, METHOD_LABELS
+
+__all__ = ["plot_rig_3d", "plot_distortion_field", "plot_residual_field", "plot_error_fields", "plot_image_points", "plot_residual_vs_radius", "plot_image_residuals"]
+
+
+def plot_rig_3d(left, right, world, *, ax=None, title=None):
+    """The calibration block's points and both cameras' centres and viewing directions."""
+    if ax is None:
+        fig = plt.figure(figsize=(6.5, 5.5))
+        ax = fig.add_subplot(projection="3d")
+    ax.scatter(*world.T, s=3, c="k", alpha=0.5, label="feature points")
+    for cam, name, color in ((left, "left", "#1f77b4"), (right, "right", "#d62728")):
+        c = cam.center
+        ax.scatter(*c, s=40, c=color, label=f"{name} camera")
+        ax.plot(*np.column_stack([c, c + 150 * cam.R[2]]), c=color)
+    ax.set_xlabel("X (mm)")
+    ax.set_ylabel("Y (mm)")
+    ax.set_zlabel("Z (mm)")
+    ax.set_title(title or "Where are the cameras? The stereo rig and the calibration block")
+    ax.legend(loc="upper left")
+    ax.set_box_aspect((1, 1, 1))
+    return ax
+
+
+def _grid(image_size, n=25):
+    w, h = image_size
+    u, v = np.meshgrid(np.linspace(0, w - 1, n), np.linspace(0, h - 1, int(round(n * h / w))))
+    return np.column_stack([u.ravel(), v.ravel()]), u.shape
+
+
+def plot_distortion_field(camera, *, ax=None, title=None, n=15):
+    """Displacement from ideal to observed pixels over the whole image: arrows on a heat map."""
+    ax = ax or plt.subplots(figsize=(7, 5))[1]
+    ideal, shape = _grid(camera.image_size, n)
+    observed = distort_pixels(ideal, camera.K, camera.distortion)
+    disp = observed - ideal
+    mag = np.linalg.norm(disp, axis=1).reshape(shape)
+    w, h = camera.image_size
+    im = ax.imshow(mag, extent=(0, w, h, 0), cmap="viridis", origin="upper")
+    ax.quiver(ideal[:, 0], ideal[:, 1], disp[:, 0], disp[:, 1], color="w", angles="xy",
+              scale_units="xy", scale=1.0, width=0.003)
+    ax.plot(camera.intrinsics.cx, camera.intrinsics.cy, "r+", ms=12, label="principal point")
+    plt.colorbar(im, ax=ax, label="|displacement| (px)")
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    ax.set_title(title or "How far does the lens move each pixel? (arrows to scale)")
+    ax.legend(loc="lower right")
+    return ax
+
+
+def plot_residual_field(pixels, residuals, image_size, *, ax=None, title=None, scale=None, unit="px"):
+    """Residual vectors at their pixels (arrows), coloured by magnitude."""
+    ax = ax or plt.subplots(figsize=(7, 5))[1]
+    mag = np.linalg.norm(residuals, axis=1)
+    scale = scale or max(np.percentile(mag, 95) / 60.0, 1e-12)
+    q = ax.quiver(pixels[:, 0], pixels[:, 1], residuals[:, 0], residuals[:, 1], mag, angles="xy",
+                  scale_units="xy", scale=scale, cmap="plasma", width=0.003)
+    plt.colorbar(q, ax=ax, label=f"|residual| ({unit})")
+    w, h = image_size
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    ax.set_title(title or "Residuals")
+    return ax
+
+
+def plot_error_fields(pixels, fields: dict, image_size, *, title=None, own_scale=()):
+    """Side-by-side scalar fields (e.g. true and fitted delta_u, px) at the same pixels.
+
+    Fields share one symmetric colour scale, except those named in ``own_scale``
+    (e.g. a small residual), which get their own.
+    """
+    fig, axes = plt.subplots(1, len(fields), figsize=(4.3 * len(fields), 3.8), sharey=True)
+    axes = np.atleast_1d(axes)
+    shared = [v for k, v in fields.items() if k not in own_scale]
+    vmax_shared = max(np.abs(v).max() for v in shared) if shared else None
+    w, h = image_size
+    for ax, (name, values) in zip(axes, fields.items()):
+        vmax = np.abs(values).max() if name in own_scale else vmax_shared
+        sc = ax.scatter(pixels[:, 0], pixels[:, 1], c=values, s=8, cmap="RdBu_r", vmin=-vmax, vmax=vmax)
+        ax.set_xlim(0, w)
+        ax.set_ylim(h, 0)
+        ax.set_aspect("equal")
+        ax.set_title(name)
+        ax.set_xlabel("u (px)")
+        fig.colorbar(sc, ax=ax, label="px", shrink=0.8)
+    axes[0].set_ylabel("v (px)")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_image_points(data, *, title=None):
+    """Calibration and test points as each camera sees them, inside the image frame."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    for ax, side in zip(axes, ("left", "right")):
+        cam = getattr(data, side)
+        w, h = cam.image_size
+        ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.2, color="k"))
+        cal = getattr(data.calibration, side)
+        test = getattr(data.test, side)
+        ax.scatter(cal[:, 0], cal[:, 1], s=4, c="#1f77b4", label=f"calibration ({len(cal)})")
+        ax.scatter(test[:, 0], test[:, 1], s=18, marker="x", c="#d62728", label=f"test ({len(test)})")
+        ax.plot(w / 2, h / 2, "k+", ms=14, label="image centre")
+        ax.set_xlim(-50, w + 50)
+        ax.set_ylim(h + 50, -50)
+        ax.set_aspect("equal")
+        ax.set_xlabel("u (px)")
+        ax.set_title(f"{side} image")
+    axes[0].set_ylabel("v (px)")
+    axes[0].legend(loc="upper left", fontsize=8)
+    fig.suptitle(title or "What does each camera see? Feature points of the block in both images")
+    fig.tight_layout()
+    return fig
+
+
+def plot_residual_vs_radius(pixels, residuals, center, *, ax=None, title=None, label=None, color=None):
+    """|residual| of each point against its distance from ``center`` in the image."""
+    ax = ax or plt.subplots(figsize=(7, 4))[1]
+    r = np.linalg.norm(np.asarray(pixels) - np.asarray(center), axis=1)
+    ax.scatter(r, np.linalg.norm(residuals, axis=1), s=6, alpha=0.6, label=label, color=color)
+    ax.set_xlabel("distance from the image centre (px)")
+    ax.set_ylabel("|reprojection residual| (px)")
+    ax.set_title(title or "Does the residual grow toward the image edges?")
+    if label:
+        ax.legend()
+    return ax
+
+
+def _nice_scale(x: float) -> float:
+    """The largest of 1, 2, 5 times a power of ten not above ``x``."""
+    power = 10.0 ** np.floor(np.log10(x))
+    return float(max(m for m in (1, 2, 5) if m * power <= x) * power)
+
+
+def _thumbnail(image: np.ndarray, max_side: int = 480) -> np.ndarray:
+    """The image shrunk (area averaging) so that its larger side is at most ``max_side`` pixels."""
+    import cv2
+
+    factor = max(image.shape[:2]) / max_side
+    if factor <= 1:
+        return image
+    return cv2.resize(image, (round(image.shape[1] / factor), round(image.shape[0] / factor)),
+                      interpolation=cv2.INTER_AREA)
+
+
+def plot_image_residuals(views, *, title: str, unit: str = "px", arrow_fraction: float = 0.06):
+    """Each camera's image with its points and each model's residual vectors.
+
+    ``views`` is a list, one entry per camera, of ``(name, image, pixels,
+    residuals)`` with ``residuals`` mapping a method to ``(N, 2)`` residuals at
+    ``pixels`` and ``image`` a grey-level array or an image size ``(W, H)`` (no
+    picture). One row per camera, one column per method. Each panel draws its
+    arrows magnified by its own factor (in its title), chosen so that the 95th
+    percentile residual is about ``arrow_fraction`` of the image width.
+    """
+    n_methods = len(views[0][3])
+    fig, axes = plt.subplots(len(views), n_methods, figsize=(4.6 * n_methods, 4.2 * len(views)), squeeze=False)
+    for row, (name, image, pixels, residuals) in zip(axes, views):
+        picture = len(np.shape(image)) == 2
+        w, h = image.shape[1::-1] if picture else image
+        for ax, (label, r) in zip(row, residuals.items()):
+            if picture:
+                ax.imshow(_thumbnail(image), cmap="gray", extent=(-0.5, w - 0.5, h - 0.5, -0.5), alpha=0.5)
+            mag = np.linalg.norm(r, axis=1)
+            scale = _nice_scale(arrow_fraction * w / max(np.percentile(mag, 95), 1e-12))
+            # thousands of arrows: rasterised, so that the SVG stays small
+            ax.scatter(pixels[:, 0], pixels[:, 1], s=4, c="#56B4E9", lw=0, rasterized=True)
+            ax.quiver(pixels[:, 0], pixels[:, 1], r[:, 0], r[:, 1], color=METHOD_COLORS.get(label, "#D55E00"),
+                      angles="xy", scale_units="xy", scale=1.0 / scale, width=0.004, rasterized=True)
+            rms = float(np.sqrt((mag**2).mean()))
+            ax.set_title(f"camera {name}, {METHOD_LABELS.get(label, label)}\nRMS {rms:.2f} {unit} "
+                         f"(arrows x{scale:g})", fontsize=9)
+            ax.set_xlim(-0.5, w - 0.5)
+            ax.set_ylim(h - 0.5, -0.5)
+            ax.set_aspect("equal")
+            ax.set_xlabel("u (px)")
+            ax.set_ylabel("v (px)")
+            ax.grid(False)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,284 @@
+"""Figures of results: order maps, signed errors, scans, ratios, costs. A comparison
+shows its spread (seeds, bootstrap intervals or runs)."""
+
+from __future__ import annotations
+
+import matplotlib as mpl
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from .style import METHOD_COLORS, METHOD_MARKERS, METHOD_LABELS
+
+__all__ = ["plot_order_heatmaps", "plot_signed_errors", "plot_interval_ranking", "plot_scan", "plot_fig4_readings", "plot_ratio_intervals", "plot_ratio_heatmap", "plot_cost"]
+
+
+def plot_order_heatmaps(table, *, value="rms_dist", title=None, unit="mm"):
+    """Error over the orders of each camera: left (P_L, Q_L) and right (P_R, Q_R),
+    each cell the best over the other camera's orders."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+    for ax, side, other in ((axes[0], "L", "R"), (axes[1], "R", "L")):
+        best = table.groupby([f"P_{side}", f"Q_{side}"])[value].min().unstack()
+        im = ax.imshow(best.values, cmap="viridis_r", origin="lower")
+        ax.grid(False)
+        lo, hi = np.nanmin(best.values), np.nanmax(best.values)
+        ax.set_xticks(range(best.shape[1]), best.columns)
+        ax.set_yticks(range(best.shape[0]), best.index)
+        ax.set_xlabel(f"Q_{side} (order of delta_v)")
+        ax.set_ylabel(f"P_{side} (order of delta_u)")
+        ax.set_title(f"{'left' if side == 'L' else 'right'} camera (best over {other} orders)")
+        for (i, j), val in np.ndenumerate(best.values):
+            light = (val - lo) < 0.5 * (hi - lo)  # viridis_r is light at the low end
+            ax.text(j, i, f"{val:.3f}", ha="center", va="center", color="k" if light else "w", fontsize=9)
+        fig.colorbar(im, ax=ax, label=f"{value} ({unit})")
+    fig.suptitle(title or "Which orders reconstruct best?")
+    fig.tight_layout()
+    return fig
+
+
+def _style(label: str, styles: dict | None = None) -> tuple[str | None, str, str]:
+    """Colour, marker and legend label of a method label: ``styles`` maps a label to a
+    method key of :data:`METHOD_COLORS`; otherwise the label itself, or its first word."""
+    key = (styles or {}).get(label, label)
+    if key not in METHOD_COLORS:
+        key = key.split()[0].rstrip(",")
+    return METHOD_COLORS.get(key), METHOD_MARKERS.get(key, "o"), METHOD_LABELS.get(label, label)
+
+
+def _dodge(n_series: int, width: float) -> np.ndarray:
+    """Offsets that spread ``n_series`` series side by side over ``width``."""
+    return np.linspace(-width / 2, width / 2, n_series) if n_series > 1 else np.zeros(1)
+
+
+def plot_signed_errors(errors: dict, *, title=None, axis_names="XYZ", band: float | None = None,
+                       band_label: str | None = None, styles: dict | None = None):
+    """The paper's Fig. 4: the signed error of each test point per axis, one marker per
+    method and point (no joining lines: the points have no order), side by side.
+
+    ``band`` shades ``+-band`` (the paper's corrected range, 1 mm); ``styles`` maps
+    a series label to a method key of the palette (e.g. ``{"paper 3/2, 3/3": "paper_fixed"}``).
+    """
+    fig, axes = plt.subplots(len(axis_names), 1, figsize=(8.5, 2.3 * len(axis_names)), sharex=True)
+    axes = np.atleast_1d(axes)
+    offsets = _dodge(len(errors), 0.6)
+    for j, ax in enumerate(axes):
+        if band:
+            ax.axhspan(-band, band, color="#999999", alpha=0.18, lw=0,
+                       label=band_label or f"+-{band:g} mm")
+        for off, (name, e) in zip(offsets, errors.items()):
+            color, marker, label = _style(name, styles)
+            x = np.arange(1, len(e) + 1) + off
+            ax.plot(x, e[:, j], ls="none", marker=marker, ms=4.5, color=color, mfc=color, mec="k", mew=0.3,
+                    label=label)
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_ylabel(f"error in {axis_names[j]} (mm)")
+    n = len(next(iter(errors.values())))
+    axes[-1].set_xlabel("test point")
+    axes[-1].set_xticks(np.arange(1, n + 1, max(1, n // 20)))
+    axes[0].legend(ncol=3, loc="lower left", bbox_to_anchor=(0, 1.02), fontsize=8, frameon=False)
+    fig.suptitle(title or "Does the correction move the errors to zero? Signed error per test point", y=1.0)
+    fig.tight_layout()
+    return fig
+
+
+def plot_interval_ranking(table, *, value: str, low: str, high: str, xlabel: str, title: str, ax=None,
+                          references: dict | None = None, styles: dict | None = None, group: str | None = None):
+    """One marker per method (and per ``group``, e.g. lens) with an interval: a ranking that
+    shows its uncertainty. ``table`` has one row per method (index) or per (method, group);
+    ``references`` maps a label to an x value drawn as a vertical line (e.g. the paper's number)."""
+    groups = list(dict.fromkeys(table[group])) if group else [None]
+    methods = list(dict.fromkeys(table.index))
+    ax = ax or plt.subplots(figsize=(7.5, 0.9 + 0.42 * len(methods) * max(1, len(groups) * 0.7)))[1]
+    offsets = _dodge(len(groups), 0.45)
+    fills = ("full", "none", "left", "right")
+    for k, (off, g) in enumerate(zip(offsets, groups)):
+        t = table if g is None else table[table[group] == g]
+        for i, m in enumerate(methods):
+            if m not in t.index:
+                continue
+            row = t.loc[m]
+            color, marker, label = _style(m, styles)
+            ax.errorbar(row[value], i + off, xerr=[[row[value] - row[low]], [row[high] - row[value]]],
+                        fmt=marker, color=color, ms=6, capsize=3, fillstyle=fills[k % len(fills)],
+                        label=(f"{g}" if g is not None and i == 0 else None))
+    for (name, x), ls in zip((references or {}).items(), ("--", ":", "-.")):
+        ax.axvline(x, color="k", ls=ls, lw=1, label=name)
+    ax.set_yticks(range(len(methods)), [_style(m, styles)[2] for m in methods])
+    ax.invert_yaxis()
+    ax.set_xlabel(xlabel)
+    ax.set_title(title)
+    if group or references:
+        ax.legend(fontsize=8, loc="best")
+    return ax
+
+
+def plot_scan(summary, *, xlabel, title, ylabel="3-D error (mm): median over seeds", logy=False, ax=None,
+              band: bool = True, floor: str = "oracle", dodge: float = 0.012):
+    """Median over seeds of a statistic against a parameter, per method, with the band of
+    the interquartile range over seeds (the spread of single runs; robust to a skewed few).
+
+    ``summary`` is :func:`stereocal.experiments.summarise_scan` output (``value``,
+    ``method``, ``median``, ``q25``, ``q75``, ...). The ``floor`` method is drawn as a
+    dashed line without markers, so that a method on the floor stays visible above it;
+    the other methods are shifted sideways by ``dodge`` of the x range each.
+    """
+    ax = ax or plt.subplots(figsize=(7.5, 4.5))[1]
+    methods = [m for m in dict.fromkeys(summary["method"]) if m != floor]
+    values = pd.to_numeric(summary["value"], errors="coerce")
+    span = float(values.max() - values.min()) if values.notna().all() and len(values.unique()) > 1 else 0.0
+    shifts = dict(zip(methods, _dodge(len(methods), dodge * span * len(methods))))
+    for method, g in summary.groupby("method", sort=False):
+        color, marker, label = _style(method)
+        x = pd.to_numeric(g["value"]) + shifts.get(method, 0.0)
+        if method == floor:
+            ax.plot(x, g["median"], color=color, ls="--", lw=1.6, label=label + " (noise floor)", zorder=1)
+        else:
+            ax.plot(x, g["median"], marker=marker, ms=5, color=color, label=label, zorder=3,
+                    mfc="none" if method == "opencv" else color, mew=1.3)
+        if band and g["q25"].notna().any():
+            lo = np.maximum(g["q25"], g["median"] * 1e-3)
+            if method == floor:
+                ax.fill_between(x, lo, g["q75"], color=color, alpha=0.12, lw=0)
+            else:
+                ax.errorbar(x, g["median"], yerr=[g["median"] - lo, g["q75"] - g["median"]], fmt="none",
+                            ecolor=color, capsize=2.5, lw=1, zorder=2)
+    if logy:
+        ax.set_yscale("log")
+        fmt = mpl.ticker.FuncFormatter(lambda y, _: f"{y:g}")
+        ax.yaxis.set_major_formatter(fmt)
+        ax.yaxis.set_minor_locator(mpl.ticker.LogLocator(subs=(2, 3, 5)))
+        ax.yaxis.set_minor_formatter(fmt)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_fig4_readings(table, *, paper_mean: float, paper_range: tuple[float, float], title: str | None = None):
+    """The linear model's error against the lens strength under the two readings of Fig. 4
+    (:func:`stereocal.experiments.fig4_readings`): A, the mean 3-D distance of a DLT fitted
+    on every calibration point; B, the signed per-coordinate error of a DLT fitted on the
+    central points (mean, and 5th to 95th percentiles). The paper's printed mean and range
+    are drawn where each reading puts them."""
+    fig, (ax_a, ax_b) = plt.subplots(1, 2, figsize=(12.5, 4.3))
+    x = table.index.to_numpy(float)
+    ax_a.plot(x, table["A: mean 3-D distance, m34 DLT (mm)"], marker="s", color=METHOD_COLORS["linear"],
+              label="paper's DLT (m34 = 1), all calibration points")
+    ax_a.plot(x, table["A: normalised DLT (mm)"], marker="o", mfc="none", ls=":", color=METHOD_COLORS["linear"],
+              label="normalised DLT, all calibration points")
+    ax_a.axhline(paper_mean, color="k", ls="--", lw=1, label=f"paper: linear, mean {paper_mean:g} mm")
+    ax_a.set_ylabel("mean 3-D distance (mm)")
+    ax_a.set_title("A: the paper's 1.87 mm as a mean 3-D distance")
+    ax_b.fill_between(x, table["B: 5th percentile (mm)"], table["B: 95th percentile (mm)"],
+                      color=METHOD_COLORS["linear"], alpha=0.18, lw=0, label="5th to 95th percentile")
+    ax_b.plot(x, table["B: signed mean, central DLT (mm)"], marker="s", color=METHOD_COLORS["linear"],
+              label="signed mean, DLT on the central points")
+    ax_b.axhspan(*paper_range, color="#999999", alpha=0.25, lw=0, label=f"paper: {paper_range[0]:g} to {paper_range[1]:g} mm")
+    ax_b.axhline(paper_mean, color="k", ls="--", lw=1, label=f"paper: mean {paper_mean:g} mm")
+    ax_b.axhline(0, color="k", lw=0.6)
+    ax_b.set_ylabel("signed error per coordinate (mm)")
+    ax_b.set_title("B: the paper's 1.87 mm as a signed bias (notebook 05)")
+    for ax in (ax_a, ax_b):
+        ax.set_xlabel("lens strength (x default distortion; < 0: pincushion)")
+        ax.legend(fontsize=8)
+    fig.suptitle(title or "Which lens gives the linear model the paper's error? Both readings of Fig. 4 "
+                 "(means over seeds)")
+    fig.tight_layout()
+    return fig
+
+
+def plot_ratio_intervals(table, *, reference: str = "linear", title: str, ax=None):
+    """Held-out RMS of each method relative to ``reference``, per data set, with its 95 % interval.
+
+    ``table`` is :func:`stereocal.real.ratio_table` output. One row of the
+    figure per data set, one marker per method (colour and shape).
+    """
+    col = f"rms / {reference}"
+    sets = list(dict.fromkeys(table["data set"]))
+    methods = list(dict.fromkeys(table["method"]))
+    ax = ax or plt.subplots(figsize=(8.5, 1.1 + 0.75 * len(sets)))[1]
+    offsets = np.linspace(-0.32, 0.32, len(methods))
+    for off, m in zip(offsets, methods):
+        t = table[table["method"] == m].set_index("data set").reindex(sets)
+        y = np.arange(len(sets)) + off
+        ax.errorbar(t[col], y, xerr=[t[col] - t["95% low"], t["95% high"] - t[col]], fmt=METHOD_MARKERS.get(m, "o"),
+                    color=METHOD_COLORS.get(m), ms=5, capsize=2, lw=1, label=METHOD_LABELS.get(m, m))
+    ax.axvline(1.0, color="k", lw=0.8)
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(mpl.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
+    ax.set_yticks(range(len(sets)), sets)
+    ax.invert_yaxis()
+    ax.set_xlabel(f"held-out RMS error / {METHOD_LABELS.get(reference, reference)}'s (log scale; < 1 is better)")
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.25 - 0.05 * len(sets) ** 0), frameon=False)
+    return ax
+
+
+def plot_ratio_heatmap(table, *, label: str, title: str, vmin: float, vmax: float, log: bool = False, ax=None):
+    """A table of ratios as a heat map (rows: situations or data sets; columns: methods).
+
+    Colour-blind-safe sequential map (cividis), light for small ratios; each
+    cell carries its value, in black on light cells and white on dark ones.
+    Values beyond ``vmin``/``vmax`` get the end colours.
+    """
+    ax = ax or plt.subplots(figsize=(1.2 + 1.05 * table.shape[1], 0.9 + 0.5 * table.shape[0]))[1]
+    norm = mpl.colors.LogNorm(vmin, vmax) if log else mpl.colors.Normalize(vmin, vmax)
+    cmap = mpl.colormaps["cividis_r"]
+    im = ax.imshow(table.values, cmap=cmap, norm=norm, aspect="auto")
+    ax.grid(False)
+    ax.set_xticks(range(table.shape[1]), table.columns, rotation=30, ha="right")
+    ax.set_yticks(range(table.shape[0]), table.index)
+    for (i, j), v in np.ndenumerate(table.values):
+        if np.isfinite(v):
+            r, g, b, _ = cmap(norm(np.clip(v, vmin, vmax)))
+            light = 0.299 * r + 0.587 * g + 0.114 * b > 0.5
+            ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=9, color="k" if light else "w")
+    ax.figure.colorbar(im, ax=ax, label=label)
+    ax.set_title(title)
+    return ax
+
+
+#: Colour, marker and label of each method of the benchmark (:mod:`stereocal.bench`).
+_COST_STYLE = {
+    "linear": ("linear", "linear (DLT), one camera"),
+    "paper": ("paper", "paper's method P=3, Q=2, one camera"),
+    "sweep81": ("paper_fixed", "paper's 81-order sweep, stereo pair"),
+    "improved": ("improved", "improved variant, stereo pair"),
+    "tsai": ("tsai", "Tsai two-step, one camera"),
+    "opencv": ("opencv", "cv2.calibrateCamera, one call"),
+}
+
+
+def plot_cost(rows: list, *, title: str | None = None):
+    """Median wall time against the number of points (log-log, bars from the fastest to the
+    slowest run), and the ratio of each median to OpenCV's at the same number of points."""
+    fig, (ax_t, ax_r) = plt.subplots(1, 2, figsize=(12, 4.8))
+    for name, (style, label) in _COST_STYLE.items():
+        mine = sorted((r for r in rows if r["method"] == name), key=lambda r: r["n_points"])
+        if not mine:
+            continue
+        n = np.array([r["n_points"] for r in mine])
+        med = np.array([r["median_s"] for r in mine])
+        err = np.array([[m - r["min_s"], r["max_s"] - m] for m, r in zip(med, mine)]).T
+        kw = dict(color=METHOD_COLORS[style], marker=METHOD_MARKERS[style], ms=5, lw=1.3, label=label)
+        ax_t.errorbar(n, med, yerr=err, capsize=3, **kw)
+        if all("ratio_to_opencv" in r for r in mine):
+            ax_r.plot(n, [r["ratio_to_opencv"] for r in mine], **kw)
+    sizes = sorted({r["n_points"] for r in rows})
+    for ax in (ax_t, ax_r):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(sizes, [str(n) for n in sizes])
+        ax.minorticks_off()
+        ax.set_xlabel("number of calibration points")
+    ax_t.set_ylabel("wall time per run (s)")
+    ax_t.set_title("How long does one calibration take?")
+    ax_t.legend(loc="upper left", fontsize=8)
+    ax_r.axhline(1.0, color=METHOD_COLORS["opencv"], lw=1, ls="--")
+    ax_r.set_ylabel("median time / cv2.calibrateCamera median")
+    ax_r.set_title("How many OpenCV calibrations is that? (markers as left)")
+    fig.suptitle(title or "What does calibration cost? Median of repeated runs on this machine "
+                 "(bars: fastest to slowest run)")
+    fig.tight_layout()
+    return fig

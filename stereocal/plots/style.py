@@ -1,0 +1,52 @@
+"""The study's figure style: a colour-blind-safe palette with one colour and marker per
+method, and :func:`save_figure`, which writes PNG and SVG reproducibly (no timestamps,
+fixed SVG ids), so re-running a notebook changes no tracked file unless a result changed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib as mpl
+
+from ..io import study_path
+
+__all__ = ["METHOD_COLORS", "METHOD_MARKERS", "METHOD_LABELS", "use_study_style", "save_figure"]
+
+
+#: Okabe & Ito's colour-blind-safe palette, one colour per method (with distinct markers).
+METHOD_COLORS = {"linear": "#D55E00", "paper": "#0072B2", "paper_fixed": "#56B4E9", "tsai": "#E69F00",
+                 "tsai_full": "#000000", "opencv": "#009E73", "opencv_k1": "#56B4E9", "opencv_tilted": "#882255",
+                 "oracle": "#999999", "iterative": "#CC79A7", "improved": "#CC79A7"}
+METHOD_MARKERS = {"linear": "s", "paper": "o", "paper_fixed": "v", "tsai": "^", "tsai_full": "<", "opencv": "D",
+                  "opencv_k1": "d", "opencv_tilted": "P", "oracle": "x", "iterative": ">", "improved": "*"}
+METHOD_LABELS = {"linear": "linear (DLT)", "paper": "paper's correction", "tsai": "Tsai two-step",
+                 "tsai_full": "Tsai, full refinement", "opencv": "OpenCV full model", "opencv_k1": "OpenCV k1 only",
+                 "opencv_tilted": "OpenCV tilted sensor", "oracle": "oracle (true cameras)",
+                 "improved": "improved variant"}
+
+
+def use_study_style() -> None:
+    """Matplotlib settings shared by all notebooks (deterministic SVG output)."""
+    mpl.rcParams.update({
+        "figure.dpi": 100, "savefig.dpi": 110, "figure.figsize": (7.5, 4.5),
+        "axes.grid": True, "grid.alpha": 0.3, "axes.titlesize": 11, "axes.labelsize": 10,
+        "legend.fontsize": 9, "svg.hashsalt": "stereocal", "svg.fonttype": "none",
+    })
+
+
+def save_figure(fig, name: str, folder=None, *, formats=("png", "svg")) -> list[Path]:
+    """Write ``figures/<name>.png`` and ``.svg`` without run-dependent metadata.
+
+    Figures drawn over photographs are better kept as PNG only (``formats=("png",)``):
+    an SVG would embed the picture as a bitmap anyway, several times larger.
+    """
+    folder = Path(folder) if folder is not None else study_path("figures")
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    meta = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+    for ext in formats:
+        path = folder / f"{name}.{ext}"
+        fig.savefig(path, metadata=meta[ext], bbox_inches="tight")
+        paths.append(path)
+    return paths

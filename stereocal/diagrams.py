@@ -149,7 +149,7 @@ def _draw_arrow(ax, start: tuple[float, float], end: tuple[float, float], label:
 
 
 def _draw_lanes(ax) -> None:
-    """Row captions above the per-camera steps and beside the stereo and new-data rows."""
+    """Row captions: above the per-camera steps, and in the first column of the stereo row."""
     top = _ROW_Y[1][0] + _ROW_Y[1][1]
     ax.text(0.15, top + 0.12, "For each camera, left and right (Section 4, steps 1-3)", fontsize=9.5,
             style="italic", va="bottom")
@@ -186,7 +186,7 @@ def plot_pipeline():
         ``plt.close(fig)``.
     """
     fig = plt.figure(figsize=(_WIDTH, _HEIGHT))
-    ax = fig.add_axes((0.0, 0.0, 1.0, 0.92))
+    ax = fig.add_axes((0.0, 0.0, 1.0, 0.92))  # the top 8 % of the figure holds the title
     ax.set_xlim(0.0, _WIDTH)
     ax.set_ylim(0.0, _HEIGHT * 0.92)
     ax.set_axis_off()

@@ -11,7 +11,7 @@ method, lens undistortion for Tsai, OpenCV and the true cameras), plus
 Methods are fitted by name with :func:`fit_method`:
 
 =================  ============================================================
-``linear``         DLT on all calibration points (eq. 5), no correction
+``linear``         DLT (eq. 5) on all or on ``n_central`` points; no correction
 ``paper``          the paper's polynomial correction (Section 4), see :mod:`.correction`
 ``improved``       the same, with central points and orders (up to 6) chosen by cross-validation
 ``tsai``           Tsai's two-step calibration with kappa1, see :mod:`.baselines`
@@ -38,7 +38,7 @@ import numpy as np
 
 from . import baselines
 from .camera import Camera, project
-from .correction import PaperCamera, PaperOptions
+from .correction import PaperCamera, PaperOptions, central_points
 from .errors import InputError
 from .linear import fit_dlt, left_handed
 from .sweep import OrderSelection, fit_paper_rig
@@ -200,8 +200,17 @@ class RigModel:
         return out
 
 
-def fit_linear_camera(world, image, *, image_size=None, dlt: str = "normalized") -> LinearCamera:
-    """DLT on all points (eq. 5)."""
+def fit_linear_camera(world, image, *, image_size=None, dlt: str = "normalized",
+                      n_central: int | None = None) -> LinearCamera:
+    """DLT (eq. 5) on all points, or with ``n_central`` on the points nearest the image
+    centre only (:func:`~stereocal.correction.central_points`, the linear fit of the
+    paper's step 1; the centre of ``image_size``, else of the points' bounding box)."""
+    if n_central is not None:
+        image = np.asarray(image, dtype=float)
+        centre = (np.asarray(image_size, dtype=float) / 2.0 if image_size is not None
+                  else (np.nanmin(image, axis=0) + np.nanmax(image, axis=0)) / 2.0)
+        idx = central_points(image, int(n_central), centre, np.asarray(world, dtype=float))
+        world, image = np.asarray(world, dtype=float)[idx], image[idx]
     return LinearCamera(fit_dlt(world, image, formulation=dlt))
 
 
@@ -295,7 +304,7 @@ def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigMo
         Passed to the method's fitter. For ``paper`` and ``improved``: ``orders``
         (fixed, ``(P_1, Q_1, ..., P_C, Q_C)``), the fields of
         :class:`~stereocal.correction.PaperOptions` and of
-        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``dlt``.
+        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``dlt`` and ``n_central``.
     """
     if name == "oracle":
         if truth is None or not all(isinstance(c, Camera) for c in truth) or len(truth) != points.n_cameras:

@@ -571,6 +571,19 @@ def test_fig4_verdict_on_errors_that_match_the_paper(values, paper_like):
     assert len(audit.fig4_verdict(audit.fig4_summary({k: paper_like[k] for k in ("linear", "paper")}), values)) == 6
 
 
+def test_fig4_verdict_reads_the_central_points_model_as_a_signed_bias(values, paper_like):
+    """Reading B: a row whose every coordinate is 1.87 mm too large matches the printed mean as a
+    signed mean; the same errors with two coordinates in three flipped do not."""
+    biased = {**paper_like, "central": np.full((21, 3), 1.8684) + np.linspace(-0.5, 0.5, 63).reshape(21, 3)}
+    found = audit.fig4_verdict(audit.fig4_summary(biased), values, central="central")
+    too_large, mean, linear_range = found[-3:]
+    assert [f.verdict for f in found[-3:]] == ["reproduces"] * 3
+    assert mean.value == pytest.approx(1.8684) and "reading B" in mean.check
+    flipped = biased["central"] * np.where(np.arange(63).reshape(21, 3) % 3, -1.0, 1.0)  # two in three too small
+    found = audit.fig4_verdict(audit.fig4_summary({**biased, "central": flipped}), values, central="central")
+    assert all(f.verdict == "does not reproduce" for f in found[-3:])
+
+
 @pytest.mark.parametrize("check, method, change", [
     (lambda s, v: audit.too_large_finding(s, v), "linear", lambda e: -e),
     (lambda s, v: audit.linear_mean_finding(s, v), "linear", lambda e: 2 * e),

@@ -82,3 +82,18 @@ def test_the_oracle_needs_one_true_camera_per_camera(default_data):
         fit_method("oracle", default_data.calibration, image_size=SIZE, truth=(default_data.left,))
     with pytest.raises(InputError, match="unknown method"):
         fit_method("magic", default_data.calibration, image_size=SIZE)
+
+
+def test_the_linear_model_on_the_central_points_is_the_dlt_of_those_points(default_data):
+    """``n_central`` fits the DLT on the central points of each camera (step 1 of the paper)."""
+    from stereocal.correction import central_points
+    from stereocal.linear import fit_dlt, normalize_projection
+
+    cal = default_data.calibration
+    model = fit_method("linear", cal, image_size=SIZE, dlt="m34", n_central=21)
+    everything = fit_method("linear", cal, image_size=SIZE, dlt="m34")
+    for cam, uv, full in zip(model.cameras, (cal.left, cal.right), everything.cameras):
+        idx = central_points(uv, 21, np.array(SIZE) / 2.0, cal.world)
+        assert 21 <= len(idx) < len(cal)
+        assert np.allclose(normalize_projection(cam.M), normalize_projection(fit_dlt(cal.world[idx], uv[idx], formulation="m34")))
+        assert not np.allclose(normalize_projection(cam.M), normalize_projection(full.M), rtol=1e-3)

@@ -150,18 +150,22 @@ def too_large_finding(summary: pd.DataFrame, values: pd.DataFrame, label: str = 
 
 
 def linear_mean_finding(summary: pd.DataFrame, values: pd.DataFrame, label: str = "linear", *,
-                        relative_tolerance: float = 0.1) -> Finding:
-    """The linear model's printed mean error against the mean 3-D error here.
+                        relative_tolerance: float = 0.1, reading: str = "A") -> Finding:
+    """The linear model's printed mean error against this run's, under one reading of Fig. 4.
 
-    The study's lens is chosen so that this holds: it calibrates the scenario,
-    it does not test the method. ``relative_tolerance`` is a share of the
-    printed mean.
+    Reading ``"A"``: the mean 3-D distance (the study's lens is chosen so that
+    this holds: it calibrates the scenario, it does not test the method).
+    Reading ``"B"``: the signed mean per coordinate (notebook 05's reading; row
+    ``label`` is then the DLT fitted on the central points). ``relative_tolerance``
+    is a share of the printed mean.
     """
     printed = printed_fig4(values)["lin_mean"]
-    return compare(claim=quote(values, ("fig4_linear_mean", "", "")), value=summary.loc[label, "mean 3-D"],
+    column, what = {"A": ("mean 3-D", "mean 3-D error equals the printed mean (reading A; set by the study's "
+                                      "choice of lens, not a test of the method)"),
+                    "B": ("signed mean", "signed mean error per coordinate equals the printed mean (reading B)")}[reading]
+    return compare(claim=quote(values, ("fig4_linear_mean", "", "")), value=summary.loc[label, column],
                    reference=printed, tolerance=relative_tolerance * printed, unit="mm", topic="Fig. 4",
-                   words=REPRODUCTION, check=f"{label}: mean 3-D error equals the printed mean "
-                                             "(set by the study's choice of lens, not a test of the method)")
+                   words=REPRODUCTION, check=f"{label}: {what}")
 
 
 def range_finding(summary: pd.DataFrame, values: pd.DataFrame, label: str, printed: str = "corrected", *,
@@ -204,15 +208,16 @@ def better_than_finding(summary: pd.DataFrame, values: pd.DataFrame, label: str 
 
 
 def fig4_verdict(summary: pd.DataFrame, values: pd.DataFrame, *, linear: str = "linear", corrected: str = "paper",
-                 tsai: str = "tsai", printed_orders: str | None = None) -> list[Finding]:
+                 tsai: str = "tsai", printed_orders: str | None = None, central: str | None = None) -> list[Finding]:
     """The paper's Fig. 4 claims checked against ``summary`` (:func:`fig4_summary`).
 
     One :class:`~stereocal.audit.verdicts.Finding` per claim, quoting the
     transcription ``values``: the linear model's share of too-large coordinates,
     its mean (matched by construction of the scenario), its range; the corrected
     model's range and mean; corrected better than linear; if the rows exist,
-    the range with the paper's printed orders (row ``printed_orders``) and
-    corrected better than Tsai (row ``tsai``).
+    the range with the paper's printed orders (row ``printed_orders``),
+    corrected better than Tsai (row ``tsai``), and the linear claims under
+    reading B for the DLT fitted on the central points (row ``central``).
     """
     out = [too_large_finding(summary, values, linear), linear_mean_finding(summary, values, linear),
            range_finding(summary, values, linear, "linear"), range_finding(summary, values, corrected, "corrected"),
@@ -221,4 +226,7 @@ def fig4_verdict(summary: pd.DataFrame, values: pd.DataFrame, *, linear: str = "
         out.append(range_finding(summary, values, printed_orders, "corrected", orders=True))
     if tsai in summary.index:
         out.append(better_than_finding(summary, values, corrected, tsai, claim=_TSAI_CLAIM))
+    if central and central in summary.index:
+        out += [too_large_finding(summary, values, central), linear_mean_finding(summary, values, central, reading="B"),
+                range_finding(summary, values, central, "linear")]
     return out

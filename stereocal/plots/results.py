@@ -100,11 +100,13 @@ def plot_interval_ranking(table, *, value: str, low: str, high: str, xlabel: str
             color, marker, label = _style(m, styles)
             ax.errorbar(row[value], i + off, xerr=[[row[value] - row[low]], [row[high] - row[value]]],
                         fmt=marker, color=color, ms=6, capsize=3, fillstyle=fills[k % len(fills)],
-                        label=(f"{g}" if g is not None and i == 0 else None))
+                        label=(f"{('filled', 'open', 'left-filled', 'right-filled')[k]} markers: {g}"
+                               if g is not None and i == 0 else None))
     for (name, x), ls in zip((references or {}).items(), ("--", ":", "-.")):
         ax.axvline(x, color="k", ls=ls, lw=1, label=name)
     ax.set_yticks(range(len(methods)), [_style(m, styles)[2] for m in methods])
-    ax.invert_yaxis()
+    if not ax.yaxis_inverted():  # first method on top (a shared axis is inverted once)
+        ax.invert_yaxis()
     ax.set_xlabel(xlabel)
     ax.set_title(title)
     if group or references:

@@ -15,7 +15,7 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
-.PHONY: reproduce test env bench lab full-mc corners clean
+.PHONY: reproduce test env bench lab full-mc corners clean html
 
 $(STAMP): environment.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -44,6 +44,11 @@ corners: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m stereocal bench
+
+# Static HTML of the executed notebooks, their solutions and the glossary (nothing re-executed):
+# open build/html/index.html in a browser.
+html: $(STAMP)
+	$(BIN)/python tools/build_html.py build/html
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks

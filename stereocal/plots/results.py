@@ -115,14 +115,15 @@ def plot_interval_ranking(table, *, value: str, low: str, high: str, xlabel: str
 
 
 def plot_scan(summary, *, xlabel, title, ylabel="3-D error (mm): median over seeds", logy=False, ax=None,
-              band: bool = True, floor: str = "oracle", dodge: float = 0.012):
+              band: bool = True, floor: str = "oracle", dodge: float = 0.0):
     """Median over seeds of a statistic against a parameter, per method, with the band of
     the interquartile range over seeds (the spread of single runs; robust to a skewed few).
 
     ``summary`` is :func:`stereocal.experiments.summarise_scan` output (``value``,
     ``method``, ``median``, ``q25``, ``q75``, ...). The ``floor`` method is drawn as a
-    dashed line without markers, so that a method on the floor stays visible above it;
-    the other methods are shifted sideways by ``dodge`` of the x range each.
+    wide dashed line under the others, so that a method on the floor (OpenCV's hollow
+    markers) stays visible on top of it; ``dodge`` shifts the other methods sideways by
+    that share of the x range each, to separate overlapping bars.
     """
     ax = ax or plt.subplots(figsize=(7.5, 4.5))[1]
     methods = [m for m in dict.fromkeys(summary["method"]) if m != floor]
@@ -133,7 +134,7 @@ def plot_scan(summary, *, xlabel, title, ylabel="3-D error (mm): median over see
         color, marker, label = _style(method)
         x = pd.to_numeric(g["value"]) + shifts.get(method, 0.0)
         if method == floor:
-            ax.plot(x, g["median"], color=color, ls="--", lw=1.6, label=label + " (noise floor)", zorder=1)
+            ax.plot(x, g["median"], color=color, ls="--", lw=3.0, alpha=0.8, label=f"{method}: the noise floor", zorder=1)
         else:
             ax.plot(x, g["median"], marker=marker, ms=5, color=color, label=label, zorder=3,
                     mfc="none" if method == "opencv" else color, mew=1.3)

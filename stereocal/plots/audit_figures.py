@@ -24,23 +24,23 @@ def plot_m13_scan(values, grid=None):
     right_angle = 90.0
     fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.2), sharex=True)
     x = scan["m13"]
-    axes[0].plot(x, scan["u0"], color="#1f77b4", label="closed-form u0 of M_l")
+    axes[0].plot(x, scan["u0"], color="#0072B2", label="closed-form u0 of M_l")
     axes[0].axhline(intr.cx, color="k", lw=0.9, ls=":", label=f"printed u0 = {intr.cx:.1f}")
     axes[0].set_ylabel("u0 (px)")
-    axes[1].plot(x, scan["alpha_x"], color="#1f77b4", label="closed-form alpha_x")
-    axes[1].plot(x, scan["norm_m1"], color="#ff7f0e", label="row norm |m1|")
+    axes[1].plot(x, scan["alpha_x"], color="#0072B2", label="closed-form alpha_x")
+    axes[1].plot(x, scan["norm_m1"], color="#E69F00", label="row norm |m1|")
     axes[1].axhline(intr.fx, color="k", lw=0.9, ls=":", label=f"printed alpha_x = {intr.fx:.1f}")
     axes[1].set_ylabel("focal length (px)")
-    axes[2].plot(x, scan["angle_r1_r2_deg"], color="#1f77b4", label="angle(r1, r2), closed-form R")
+    axes[2].plot(x, scan["angle_r1_r2_deg"], color="#0072B2", label="angle(r1, r2), closed-form R")
     axes[2].axhline(right_angle, color="k", lw=0.9, ls=":", label=f"{right_angle:g} deg (a real camera)")
     axes[2].set_ylabel("angle (deg)")
     axes[2].set_xlabel("m13 of M_l (px)")
     for ax in axes:
-        ax.axvline(printed, color="#d62728", lw=1.2, ls="--")
-        ax.axvline(best, color="#2ca02c", lw=1.2, ls="--")
+        ax.axvline(printed, color="#D55E00", lw=1.2, ls="--")
+        ax.axvline(best, color="#009E73", lw=1.2, ls="--")
         ax.legend(loc="best", fontsize=8)
-    axes[0].text(printed, axes[0].get_ylim()[1], f" printed {printed:.1f}", color="#d62728", va="top", fontsize=8)
-    axes[0].text(best, axes[0].get_ylim()[1], f" {best:.1f}", color="#2ca02c", va="top", fontsize=8)
+    axes[0].text(printed, axes[0].get_ylim()[1], f" printed {printed:.1f}", color="#D55E00", va="top", fontsize=8)
+    axes[0].text(best, axes[0].get_ylim()[1], f" {best:.1f}", color="#009E73", va="top", fontsize=8)
     fig.suptitle("Which m13 would make the printed M_l a consistent camera?")
     fig.tight_layout()
     return fig
@@ -60,9 +60,9 @@ def plot_block_in_image(values, scenario=None):
     best = plausible_m13(values)
     printed = printed_value(values, "M", "left", "m13")
     fig, axes = plt.subplots(1, 2, figsize=(10, 5.2), sharey=True)
-    panels = (("left", [(f"m13 = {best:.1f}", {"m13": best}, "#1f77b4"),
-                        (f"as printed (m13 = {printed:.3f})", {}, "#d62728")]),
-              ("right", [("as printed", {}, "#1f77b4")]))
+    panels = (("left", [(f"m13 = {best:.1f}", {"m13": best}, "#0072B2"),
+                        (f"as printed (m13 = {printed:.3f})", {}, "#D55E00")]),
+              ("right", [("as printed", {}, "#0072B2")]))
     for ax, (cam, readings) in zip(axes, panels):
         ax.add_patch(Rectangle((0, 0), w, h, fill=False, color="k", lw=1.2, label=f"image frame {w} x {h}"))
         for label, repl, color in readings:
@@ -95,11 +95,11 @@ def plot_term_sizes(values, *, point=None):
     corner = PAPER_IMAGE_SIZE if point is None else point
     plausible = (0.1, 10.0)  # px: a correction a lens could need
     fig, axes = plt.subplots(2, 2, figsize=(9.5, 6.4), sharey=True)
-    styles = (("raw pixels, study order", dict(assignment="study"), "o", "#d62728"),
-              ("raw pixels, most favourable order", dict(assignment="favourable"), "v", "#ff7f0e"),
-              ("scaled to [-1, 1]", dict(coordinates="scaled"), "s", "#1f77b4"))
+    styles = (("raw pixels, study order", dict(assignment="study"), "o", "#D55E00"),
+              ("raw pixels, most favourable order", dict(assignment="favourable"), "v", "#E69F00"),
+              ("scaled to [-1, 1]", dict(coordinates="scaled"), "s", "#0072B2"))
     for ax, name in zip(axes.ravel(), COEFFICIENT_VECTORS):
-        ax.axhspan(*plausible, color="#2ca02c", alpha=0.15,
+        ax.axhspan(*plausible, color="#009E73", alpha=0.15,
                    label=f"{plausible[0]:g} to {plausible[1]:g} px: a plausible correction")
         for label, kw, marker, color in styles:
             t = term_sizes(values, name, basis="tensor", point=point, **kw)

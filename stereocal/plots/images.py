@@ -17,7 +17,7 @@ def plot_rig_3d(left, right, world, *, ax=None, title=None):
         fig = plt.figure(figsize=(6.5, 5.5))
         ax = fig.add_subplot(projection="3d")
     ax.scatter(*world.T, s=3, c="k", alpha=0.5, label="feature points")
-    for cam, name, color in ((left, "left", "#1f77b4"), (right, "right", "#d62728")):
+    for cam, name, color in ((left, "left", "#0072B2"), (right, "right", "#D55E00")):
         c = cam.center
         ax.scatter(*c, s=40, c=color, label=f"{name} camera")
         ax.plot(*np.column_stack([c, c + 150 * cam.R[2]]), c=color)
@@ -112,8 +112,8 @@ def plot_image_points(data, *, title=None):
         ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.2, color="k"))
         cal = getattr(data.calibration, side)
         test = getattr(data.test, side)
-        ax.scatter(cal[:, 0], cal[:, 1], s=4, c="#1f77b4", label=f"calibration ({len(cal)})")
-        ax.scatter(test[:, 0], test[:, 1], s=18, marker="x", c="#d62728", label=f"test ({len(test)})")
+        ax.scatter(cal[:, 0], cal[:, 1], s=4, c="#0072B2", label=f"calibration ({len(cal)})")
+        ax.scatter(test[:, 0], test[:, 1], s=18, marker="x", c="#D55E00", label=f"test ({len(test)})")
         ax.plot(w / 2, h / 2, "k+", ms=14, label="image centre")
         ax.set_xlim(-50, w + 50)
         ax.set_ylim(h + 50, -50)

@@ -11,18 +11,7 @@ a 3x4 projection matrix ``M`` of the ideal pinhole camera, ``correct(pixels)``
 mapping observed (distorted) pixels to ideal ones, and ``to_dict()``, whose
 output ``from_dict`` turns back into the camera.
 
-Tsai's model (Tsai 1987), in his notation and units:
-
-* world to camera, ``[xc, yc, zc] = R [Xw, Yw, Zw] + T`` (the paper's eq. 1);
-* ideal sensor coordinates ``Xu = f xc / zc``, ``Yu = f yc / zc`` (eq. 2);
-* first-order radial distortion, written from the *distorted* side:
-  ``Xu = Xd (1 + kappa1 r^2)``, ``Yu = Yd (1 + kappa1 r^2)``, ``r^2 = Xd^2 + Yd^2``;
-* pixels ``u = sx Xd / dx + cx``, ``v = Yd / dy + cy`` (eq. 3 with the horizontal
-  scale factor ``sx``).
-
-Sensor units are those of the pixel pitch ``(dx, dy)``; with the default pitch of
-one pixel, ``f`` is in pixels and ``kappa1`` in pixel^-2. Note that ``kappa1 > 0``
-is barrel distortion, the opposite sign of OpenCV's ``k1``.
+Tsai's model, in his notation and units, is given in :mod:`.tsai`.
 """
 
 from .opencv import (OPENCV_MODELS, OPENCV_STARTS, OpenCVCamera, calibrate_camera_call, fit_opencv_camera,

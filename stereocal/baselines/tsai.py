@@ -1,15 +1,10 @@
 """Tsai (1987): the two-step calibration the paper compares itself with.
 
 The paper claims (Section 4) to match or beat "the first-order two-step model"
-of its ref. [11], Tsai's calibration with one radial distortion coefficient.
-This module implements that baseline from Tsai's paper, and wraps
-``cv2.calibrateCamera`` as the modern reference with the full Brown-Conrady
-lens of :mod:`stereocal.camera` (or OpenCV's tilted-sensor model).
-
-Both fitters return a camera model in the interface of :mod:`stereocal.methods`:
-a 3x4 projection matrix ``M`` of the ideal pinhole camera, ``correct(pixels)``
-mapping observed (distorted) pixels to ideal ones, and ``to_dict()``, whose
-output ``from_dict`` turns back into the camera.
+of its ref. [11], Tsai's calibration with one radial distortion coefficient,
+implemented here from Tsai's paper: the radial alignment constraint (RAC) gives
+the rotation and ``Tx, Ty`` by linear least squares (step 1); ``f``, ``Tz`` and
+``kappa1`` follow along the optical axis (step 2), optionally refined.
 
 Tsai's model (Tsai 1987), in his notation and units:
 

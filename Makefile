@@ -26,7 +26,7 @@ $(STAMP): environment.txt pyproject.toml
 env: $(STAMP)
 
 reproduce: $(STAMP)
-	$(BIN)/python tools/run_notebooks.py notebooks
+	$(BIN)/python tools/run_notebooks.py notebooks notebooks/solutions
 
 test: $(STAMP)
 	$(BIN)/python -m pytest tests notebooks --nbval -p no:cacheprovider

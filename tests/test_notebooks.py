@@ -6,7 +6,9 @@ from pathlib import Path
 import nbformat
 import pytest
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9]*.ipynb"))
+FOLDER = Path(__file__).resolve().parents[1] / "notebooks"
+NOTEBOOKS = sorted(FOLDER.glob("[0-9]*.ipynb"))
+SOLUTIONS = sorted((FOLDER / "solutions").glob("[0-9]*.ipynb"))
 
 
 def test_every_notebook_of_the_readme_is_there():
@@ -16,7 +18,15 @@ def test_every_notebook_of_the_readme_is_there():
     assert listed == [p.stem for p in NOTEBOOKS]
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_every_study_notebook_has_its_solutions_and_exercises():
+    """One executed solution notebook per study notebook, each for an Exercises section."""
+    assert [p.name for p in SOLUTIONS] == [p.name for p in NOTEBOOKS]
+    for path in NOTEBOOKS:
+        nb = nbformat.read(path, as_version=4)
+        assert any("## Exercises" in c.source for c in nb.cells if c.cell_type == "markdown"), path.name
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS + SOLUTIONS, ids=lambda p: str(p.relative_to(FOLDER)))
 def test_notebook_is_committed_executed_top_to_bottom(path):
     nb = nbformat.read(path, as_version=4)
     code = [c for c in nb.cells if c.cell_type == "code"]
@@ -25,3 +35,11 @@ def test_notebook_is_committed_executed_top_to_bottom(path):
     assert counts == sorted(counts), f"{path.name}: cells were not run top to bottom"
     assert sum(len(c.outputs) for c in code) >= len(code) // 2, f"{path.name}: outputs missing"
     assert not any(o.get("output_type") == "error" for c in code for o in c.outputs)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_opens_with_goals_prerequisites_and_time(path):
+    """What a student needs before starting: learning goals, prerequisites, minutes to read."""
+    first = nbformat.read(path, as_version=4).cells[0].source
+    assert "**Learning goals.**" in first and "**Prerequisites.**" in first, path.name
+    assert re.search(r"\*\*Time\.\*\* About \d+ minutes", first), path.name

@@ -193,28 +193,16 @@ def fig4_readings(factors: Sequence[float], *, base: Scenario = Scenario(n_test=
     "most" too large, 0 to 3 mm). ``factors`` scale the default lens (negative:
     the opposite distortion). One row per factor, means over ``seeds``.
     """
-    from .correction import central_points
-    from .linear import fit_dlt
-    from .triangulation import triangulate
-
+    readings = {"A": ("linear", {"dlt": "m34"}), "A, normalised": ("linear", {}),
+                "B": ("linear", {"dlt": "m34", "n_central": n_central})}
     rows = []
     for factor in factors:
         per_seed = []
         for seed in seeds:
             data = generate(replace(scenario_with(base, "lens", factor), seed=int(seed)))
-            cal, test = data.calibration, data.test
-            centre = np.asarray(data.scenario.image_size) / 2.0
-
-            def error(fit_points, formulation):
-                Ms = [fit_dlt(cal.world[idx], uv[idx], formulation=formulation)
-                      for idx, uv in zip(fit_points, (cal.left, cal.right))]
-                return triangulate(Ms, [test.left, test.right]) - test.world
-
-            every = [np.arange(len(cal))] * 2
-            central = [central_points(uv, n_central, centre, cal.world) for uv in (cal.left, cal.right)]
-            signed = error(central, "m34")
-            per_seed.append([np.linalg.norm(error(every, "m34"), axis=1).mean(),
-                             np.linalg.norm(error(every, "normalized"), axis=1).mean(),
+            errors = {k: m.reconstruct_points(data.test) - data.test.world for k, m in fit_methods(data, readings).items()}
+            signed = errors["B"]
+            per_seed.append([np.linalg.norm(errors["A"], axis=1).mean(), np.linalg.norm(errors["A, normalised"], axis=1).mean(),
                              signed.mean(), (signed > 0).mean(), *np.percentile(signed, [5, 95])])
         a, a_norm, b, share, p5, p95 = np.mean(per_seed, axis=0)
         rows.append({"lens factor": factor, "A: mean 3-D distance, m34 DLT (mm)": a,

@@ -93,3 +93,20 @@ def test_held_out_errors_do_not_leak(default_data):
         a, b = (held_out_errors(fit, p, folds=5).errors for p in (pts, moved))
         assert np.allclose(b[5], a[5] - [3.0, -2.0, 1.0], atol=1e-9)
         assert not np.allclose(a, b)  # the moved point does calibrate the other folds
+
+
+def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_the_methods():
+    """Both readings vanish for a perfect pinhole without noise; with them, reading A is the
+    m34 DLT's mean 3-D distance and reading B the signed error of the central-point DLT."""
+    from stereocal.experiments import evaluate_methods, fig4_readings, scenario_with
+    from stereocal.scene import Scenario, generate
+
+    clean = fig4_readings([0.0], base=Scenario(n_test=0, noise_sigma=0.0))
+    assert clean.abs().drop(columns="B: share too large").to_numpy().max() < 1e-6
+    base = Scenario(n_test=0, seed=3)
+    row = fig4_readings([0.5], base=base, seeds=[3]).loc[0.5]
+    data = generate(scenario_with(base, "lens", 0.5))
+    table = evaluate_methods(data, {"A": ("linear", {"dlt": "m34"}),
+                                    "B": ("linear", {"dlt": "m34", "n_central": 21})}).set_index("method")
+    assert row["A: mean 3-D distance, m34 DLT (mm)"] == pytest.approx(table.loc["A", "mean_dist"], rel=1e-12)
+    assert row["B: signed mean, central DLT (mm)"] == pytest.approx(table.loc["B", ["mean_X", "mean_Y", "mean_Z"]].mean(), rel=1e-9)

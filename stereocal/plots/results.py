@@ -115,24 +115,20 @@ def plot_interval_ranking(table, *, value: str, low: str, high: str, xlabel: str
 
 
 def plot_scan(summary, *, xlabel, title, ylabel="3-D error (mm): median over seeds", logy=False, ax=None,
-              band: bool = True, floor: str = "oracle", dodge: float = 0.0):
+              band: bool = True, floor: str = "oracle"):
     """Median over seeds of a statistic against a parameter, per method, with the band of
     the interquartile range over seeds (the spread of single runs; robust to a skewed few).
 
     ``summary`` is :func:`stereocal.experiments.summarise_scan` output (``value``,
     ``method``, ``median``, ``q25``, ``q75``, ...). The ``floor`` method is drawn as a
     wide dashed line under the others, so that a method on the floor (OpenCV's hollow
-    markers) stays visible on top of it; ``dodge`` shifts the other methods sideways by
-    that share of the x range each, to separate overlapping bars.
+    markers) stays visible on top of it. No sideways shift: on a steep curve it would
+    misplace a method against the floor.
     """
     ax = ax or plt.subplots(figsize=(7.5, 4.5))[1]
-    methods = [m for m in dict.fromkeys(summary["method"]) if m != floor]
-    values = pd.to_numeric(summary["value"], errors="coerce")
-    span = float(values.max() - values.min()) if values.notna().all() and len(values.unique()) > 1 else 0.0
-    shifts = dict(zip(methods, _dodge(len(methods), dodge * span * len(methods))))
     for method, g in summary.groupby("method", sort=False):
         color, marker, label = _style(method)
-        x = pd.to_numeric(g["value"]) + shifts.get(method, 0.0)
+        x = pd.to_numeric(g["value"])
         if method == floor:
             ax.plot(x, g["median"], color=color, ls="--", lw=3.0, alpha=0.8, label=f"{method}: the noise floor", zorder=1)
         else:

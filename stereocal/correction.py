@@ -25,7 +25,7 @@ import numpy as np
 
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
-from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_conditioning, fit_dlt,
+from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_normal_equations, fit_dlt,
                      hartley_transforms, normalize_projection, refit_dlt)
 from .polynomial import (BASES, MAX_CONDITION, SCALINGS, AxisPolynomial, ErrorModel, Scaling, design_from_exponents,
                          fit_axis_polynomials, graded_exponents)
@@ -219,29 +219,40 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
     needs a few dozen DLT conditionings, not one per added point. The number
     actually used is the length of the result (every point if no count passes).
     """
+    return _central_search(image, n, center, world, min_conditioning, min_rig_conditioning)[0]
+
+
+def _central_search(image, n, center, world, min_conditioning=MIN_CENTRAL_CONDITIONING,
+                    min_rig_conditioning=MIN_CENTRAL_RIG_CONDITIONING):
+    """:func:`central_points`, and the normal equations of the chosen points at their own
+    scale (``None`` if not tested), which the central fit reuses."""
     d2 = ((image - np.asarray(center, dtype=float)) ** 2).sum(axis=1)
     order = np.argsort(d2, kind="stable")
     if world is None or n >= len(order):
-        return np.sort(order[:n])
+        return np.sort(order[:n]), None
 
     rig = hartley_transforms(world, image)
+    tested = {}
 
-    def well_posed(k: int) -> bool:
-        sub = order[:k]
-        return (dlt_conditioning(world[sub], image[sub]) >= min_conditioning
-                and dlt_conditioning(world[sub], image[sub], normalize_like=rig) >= min_rig_conditioning)
+    def well_posed(k: int) -> bool:  # both conditionings from normal matrices (their eigenvalues)
+        sub = np.sort(order[:k])
+        own = tested[k] = dlt_normal_equations(world[sub], image[sub][None])
+        at_rig = dlt_normal_equations(world[sub], image[sub][None], transforms=rig)
+        return bool(own.inverse_conditions()[0] >= min_conditioning
+                    and at_rig.inverse_conditions()[0] >= min_rig_conditioning)
 
     lo, hi = n, n  # lo fails (or is the start), hi is the candidate
     while not well_posed(hi):
         if hi == len(order):
-            return np.sort(order)
+            return np.sort(order), None
         lo, hi = hi, min(2 * hi, len(order))
     while hi - lo > _LINEAR_SEARCH and hi > n:
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if well_posed(mid) else (mid, hi)
     # The conditioning is not monotone in the count: over a short range, take
     # the smallest count that passes, not just some boundary.
-    return np.sort(order[:next((k for k in range(lo + 1, hi) if well_posed(k)), hi)])
+    k = next((k for k in range(lo + 1, hi) if well_posed(k)), hi)
+    return np.sort(order[:k]), (tested[k] if k < len(order) else None)
 
 
 def _center_of(image_size, image: np.ndarray) -> np.ndarray:
@@ -269,6 +280,9 @@ class OrderFamily:
         ``(P, Q)`` -> refitted M (eq. 8).
     failures : dict
         ``("u" or "v", order)`` -> why that polynomial could not be fitted.
+    at_points : (dict, dict)
+        ``delta_u`` by P and ``delta_v`` by Q at the calibration pixels, as the
+        fit computed them (:meth:`errors_at` of those pixels, without its cost).
     """
 
     M_initial: np.ndarray
@@ -277,6 +291,7 @@ class OrderFamily:
     dv: dict
     M: dict
     failures: dict = field(default_factory=dict)
+    at_points: tuple = ({}, {})
 
     def errors_at(self, uv: np.ndarray) -> tuple[dict, dict]:
         """``delta_u`` of every fitted P and ``delta_v`` of every fitted Q at the pixels ``uv`` (N, 2).
@@ -325,23 +340,23 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
     image_size = None if image_size is None else as_image_size(image_size)
     if initial is None:
         n = effective_n_central(len(world), options.n_central)
-        central = central_points(image, n, _center_of(image_size, image), world)
-        M_initial = _central_fit(world[central], image[central], options.dlt, every_point=len(central) == len(world))
+        central, equations = _central_search(image, n, _center_of(image_size, image), world)
+        M_initial = _central_fit(world[central], image[central], options.dlt, equations)
     else:
         M_initial, central = initial
     error = project(M_initial, world) - image  # eq. (6): delta = ideal - observed
     sc = Scaling.make(options.scaling, image_size, image)
-    fitted, failed = fit_axis_polynomials(image, error, set(orders_u) | set(orders_v), basis=options.basis,
-                                          scaling=sc, max_condition=options.max_condition,
-                                          names=("delta_u/delta_v",))
+    fitted, failed, values = fit_axis_polynomials(image, error, set(orders_u) | set(orders_v), basis=options.basis,
+                                                  scaling=sc, max_condition=options.max_condition,
+                                                  names=("delta_u/delta_v",))
     if failed and strict and (set(failed) & (set(orders_u) | set(orders_v))):
         raise IllConditionedError(next(iter(failed.values())))
     du = {o: fitted[o][0] for o in orders_u if o in fitted}
     dv = {o: fitted[o][1] for o in orders_v if o in fitted}
     failures = {(axis, o): msg for o, msg in failed.items() for axis, orders in (("u", orders_u), ("v", orders_v))
                 if o in orders}
-    family = OrderFamily(M_initial, central, du, dv, {}, failures)
-    at_u, at_v = family.errors_at(image)
+    at_u, at_v = {P: values[P][:, 0] for P in du}, {Q: values[Q][:, 1] for Q in dv}
+    family = OrderFamily(M_initial, central, du, dv, {}, failures, (at_u, at_v))
     pairs = [(P, Q) for P in orders_u for Q in orders_v if P in du and Q in dv]
     if pairs:
         corrected = np.stack([image + np.column_stack([at_u[P], at_v[Q]]) for P, Q in pairs])
@@ -357,22 +372,23 @@ def check_calibration_points(world: np.ndarray, image: np.ndarray) -> None:
     check_image_spread(image, "image")
 
 
-def _central_fit(world: np.ndarray, image: np.ndarray, formulation: str, *, every_point: bool) -> np.ndarray:
+def _central_fit(world: np.ndarray, image: np.ndarray, formulation: str, equations) -> np.ndarray:
     """The linear model of the central points (step 1).
 
-    :func:`central_points` has tested their conditioning; their checks were made
-    on the whole set, so the fit goes straight to the normalised normal
-    equations (:func:`~stereocal.linear.refit_dlt`), with the origin-depth test
-    of ``m34 = 1``. Unless every point had to be taken (no central set was
-    well-posed): then :func:`~stereocal.linear.fit_dlt` says why.
+    :func:`central_points` has tested their conditioning on their normal
+    ``equations`` (:class:`~stereocal.linear.DLTNormalEquations`); their checks
+    were made on the whole set, so the fit solves those equations, with the
+    origin-depth test of ``m34 = 1``. Unless no central set was tested or
+    well-posed (``equations`` is None: every point, or the points the caller
+    asked for): then :func:`~stereocal.linear.fit_dlt` fits them and says why it cannot.
     """
-    if every_point:
+    if equations is None:
         return fit_dlt(world, image, formulation=formulation)
-    normalized = refit_dlt(world, image[None], formulation="normalized")[0]
+    normalized = equations.solve("normalized")[0]
     if formulation == "normalized":
         return normalized
     check_origin_depth(world, normalized)
-    return refit_dlt(world, image[None], formulation=formulation)[0]
+    return equations.solve(formulation)[0]
 
 
 def fit_paper_camera(world, image, *, image_size=None, orders=(3, 2),

@@ -18,6 +18,7 @@ in world units).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -28,7 +29,8 @@ from .validation import (as_matrix, as_points, check_duplicates, check_image_spr
 
 __all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition",
            "decompose_projection", "normalize_projection", "skew_angle_deg", "left_handed", "refit_dlt",
-           "hartley_transforms", "check_origin_depth", "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
+           "hartley_transforms", "check_origin_depth", "DLTNormalEquations", "dlt_normal_equations",
+           "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
 
 MIN_DLT_POINTS = 6
 #: ``"normalized"``: Hartley's normalised homogeneous DLT; ``"m34"``: the paper's eq. (5) with ``m34 = 1``.
@@ -58,15 +60,34 @@ def dlt_design_matrix(world: np.ndarray, image: np.ndarray) -> np.ndarray:
 
 
 def _similarity(points: np.ndarray) -> np.ndarray:
-    """Hartley normalisation: centroid to the origin, mean distance sqrt(dim)."""
-    dim = points.shape[1]
-    centroid = points.mean(axis=0)
-    mean_dist = np.linalg.norm(points - centroid, axis=1).mean()
-    s = np.sqrt(dim) / mean_dist
-    T = np.eye(dim + 1)
-    T[:dim, :dim] *= s
-    T[:dim, dim] = -s * centroid
+    """Hartley normalisation of a point set ``(N, dim)``, or of each set of a stack ``(K, N, dim)``:
+    centroid to the origin, mean distance sqrt(dim). Returns ``(dim + 1, dim + 1)`` (or ``(K, ...)``).
+
+    Written with products rather than reductions along short axes: this runs
+    several times per calibration, where numpy's per-call cost dominates.
+    """
+    n, dim = points.shape[-2:]
+    centroid = np.ones(n) @ points / n
+    d = points - centroid[..., None, :]
+    s = np.sqrt(dim) * n / np.sqrt(np.einsum("...i,...i->...", d, d)).sum(axis=-1)
+    T = np.zeros(points.shape[:-2] + (dim + 1, dim + 1))
+    for k in range(dim):
+        T[..., k, k] = s
+    T[..., :dim, dim] = -s[..., None] * centroid
+    T[..., dim, dim] = 1.0
     return T
+
+
+def _similarity_inverse(T: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`_similarity`'s transforms (a stack or one)."""
+    dim = T.shape[-1] - 1
+    s = T[..., 0, 0]
+    inv = np.zeros(T.shape)
+    for k in range(dim):
+        inv[..., k, k] = 1.0 / s
+    inv[..., :dim, dim] = -T[..., :dim, dim] / s[..., None]
+    inv[..., dim, dim] = 1.0
+    return inv
 
 
 def hartley_transforms(world: np.ndarray, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -108,9 +129,10 @@ def dlt_condition_numbers(world, image) -> dict:
 
 
 def _orient(M: np.ndarray, world: np.ndarray) -> np.ndarray:
-    """Flip the sign of M so that most points have positive depth ``m3 . X + m34``."""
-    depth = world @ M[2, :3] + M[2, 3]
-    return -M if np.sum(np.sign(depth)) < 0 else M
+    """Flip the sign of M (one ``(3, 4)`` or a stack) so that most points have positive depth ``m3 . X + m34``."""
+    depth = M[..., 2:3, :3] @ world.T + M[..., 2:3, 3:]  # (..., 1, N)
+    flip = np.sign(depth).sum(axis=(-2, -1)) < 0
+    return np.where(flip[..., None, None], -M, M)
 
 
 def fit_dlt(world, image, *, formulation: str = "normalized") -> np.ndarray:
@@ -162,6 +184,101 @@ def fit_dlt(world, image, *, formulation: str = "normalized") -> np.ndarray:
     return _orient(np.append(m, 1.0).reshape(3, 4), world)  # the 11 unknowns of eq. (5) and m34 = 1
 
 
+@dataclass(frozen=True, eq=False)
+class DLTNormalEquations:
+    """The normal matrices ``A^T A`` of eq. (5)'s homogeneous 2N x 12 system for one set of
+    world points and a stack of K pixel sets, in Hartley's normalised coordinates.
+
+    Built by :func:`dlt_normal_equations`. One matrix serves the conditioning
+    test (:meth:`inverse_conditions`) and both formulations of the fit
+    (:meth:`solve`), so a caller that needs several of them factorises nothing twice.
+
+    Attributes
+    ----------
+    normal : ndarray (K, 12, 12)
+    Tw : ndarray (4, 4)
+        The world points' normalising similarity.
+    Ti : ndarray (K, 3, 3)
+        Each pixel set's.
+    world : ndarray (N, 3)
+        The world points (for the sign of M).
+    """
+
+    normal: np.ndarray
+    Tw: np.ndarray
+    Ti: np.ndarray
+    world: np.ndarray
+
+    @cached_property
+    def _eigen(self):
+        return np.linalg.eigh(self.normal)  # once per object: the conditioning and the normalised fit share it
+
+    def inverse_conditions(self) -> np.ndarray:
+        """``sigma_11 / sigma_1`` of each set's normalised system, as :func:`dlt_conditioning`, shape (K,).
+
+        The square root of the normal matrix's second-smallest to largest
+        eigenvalue (the squares of the singular values). Its relative error is
+        about ``eps / ratio**2``: 1e-10 at a ratio of 1e-3, ample for the
+        thresholds it is compared with; below about 1e-8 it is only known to be tiny.
+        """
+        lam = self._eigen[0]
+        return np.sqrt(np.maximum(lam[:, 1], 0.0) / lam[:, -1])
+
+    def solve(self, formulation: str = "normalized") -> np.ndarray:
+        """The K projection matrices ``(K, 3, 4)`` in the caller's coordinates, signed to put the points in front.
+
+        ``"normalized"``: the smallest eigenvector, scaled to ``|m3| = 1``.
+        ``"m34"``: the least squares with ``m34 = 1``, which in normalised
+        coordinates is a linear constraint ``c . m = 1`` (every equation's
+        residual scales by the same image factor, so the two problems have the
+        same solution), ``m = N^-1 c / (c . N^-1 c)``.
+        """
+        K = len(self.normal)
+        if formulation == "normalized":
+            m = self._eigen[1][:, :, 0]
+        else:
+            c = np.zeros(12)
+            c[8:12] = self.Tw[:, 3]  # m34 of the caller's M is m3 of the normalised one times Tw's last column
+            y = np.linalg.solve(self.normal, np.broadcast_to(c, (K, 12))[..., None])[..., 0]
+            m = y / (y @ c)[:, None]
+        M = _similarity_inverse(self.Ti) @ m.reshape(K, 3, 4) @ self.Tw
+        if formulation == "normalized":
+            M = M / np.linalg.norm(M[:, 2, :3], axis=1)[:, None, None]
+        return _orient(M, self.world)
+
+
+def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=None) -> DLTNormalEquations:
+    """The :class:`DLTNormalEquations` of the world points ``(N, 3)`` and a stack of pixel sets ``(K, N, 2)``.
+
+    ``transforms = (Tw, Ti)`` (:func:`hartley_transforms` of a reference set)
+    normalises with those instead of each set's own. The inputs are not checked:
+    this serves callers inside the package that checked them at their entry.
+    The matrix is assembled by blocks, with no design matrix formed: with
+    ``G(w) = sum_i w_i Xh_i Xh_i^T``,
+    ``N = [[G(1), 0, -G(u)], [0, G(1), -G(v)], [-G(u), -G(v), G(u^2 + v^2)]]``,
+    every ``G`` of the stack from one matrix product.
+    """
+    images = np.asarray(images, dtype=float)
+    K, n = images.shape[:2]
+    if transforms is None:
+        Tw, Ti = _similarity(world), _similarity(images)
+    else:
+        Tw, Ti = transforms[0], np.broadcast_to(transforms[1], (K, 3, 3))
+    Xh = np.ones((n, 4))
+    Xh[:, :3] = world * Tw[0, 0] + Tw[:3, 3]
+    im = images * Ti[:, 0, 0, None, None] + Ti[:, None, :2, 2]
+    weights = np.ones((K, 4, n))
+    weights[:, 1:3] = np.swapaxes(im, 1, 2)
+    weights[:, 3] = np.einsum("kni,kni->kn", im, im)
+    G = (weights.reshape(4 * K, n) @ np.einsum("ni,nj->nij", Xh, Xh).reshape(n, 16)).reshape(K, 4, 4, 4)
+    N = np.zeros((K, 12, 12))
+    N[:, 0:4, 0:4] = N[:, 4:8, 4:8] = G[:, 0]
+    N[:, 0:4, 8:12] = N[:, 8:12, 0:4] = -G[:, 1]
+    N[:, 4:8, 8:12] = N[:, 8:12, 4:8] = -G[:, 2]
+    N[:, 8:12, 8:12] = G[:, 3]
+    return DLTNormalEquations(N, Tw, Ti, world)
+
+
 def refit_dlt(world: np.ndarray, images: np.ndarray, *, formulation: str = "normalized") -> np.ndarray:
     """The DLT of the same world points for a stack of pixel sets: ``(K, 3, 4)`` from ``images (K, N, 2)``.
 
@@ -169,44 +286,9 @@ def refit_dlt(world: np.ndarray, images: np.ndarray, *, formulation: str = "norm
     checked by the fit at the method's entry and the pixels only moved by the
     correction, so nothing is checked again. Both formulations are solved in
     Hartley's normalised coordinates through the 12x12 normal matrices of the
-    stack, in one batch: the smallest eigenvector for ``"normalized"``; for
-    ``"m34"`` the least squares with ``m34 = 1``, which in normalised
-    coordinates is a linear constraint ``c . m = 1`` (every equation's residual
-    scales by the same image factor, so the two problems have the same
-    solution), ``m = N^-1 c / (c . N^-1 c)``.
+    stack, in one batch (:func:`dlt_normal_equations`, :meth:`DLTNormalEquations.solve`).
     """
-    images = np.asarray(images, dtype=float)
-    Tw = _similarity(world)
-    Xh = np.column_stack([world @ Tw[:3, :3].T + Tw[:3, 3], np.ones(len(world))])
-    centroid = images.mean(axis=1, keepdims=True)
-    scale = np.sqrt(2.0) / np.linalg.norm(images - centroid, axis=2).mean(axis=1)
-    im = (images - centroid) * scale[:, None, None]
-    # N = A^T A of the 2N x 12 system, by blocks: no design matrix is formed. With
-    # G(w) = sum_i w_i Xh_i Xh_i^T: N = [[G(1), 0, -G(u)], [0, G(1), -G(v)], [-G(u), -G(v), G(u^2 + v^2)]].
-    gram = Xh.T @ Xh
-    weights = np.stack([im[:, :, 0], im[:, :, 1], (im * im).sum(axis=2)], axis=1)  # (K, 3, N)
-    weighted = np.swapaxes(weights[..., None] * Xh, -1, -2) @ Xh  # (K, 3, 4, 4)
-    N = np.zeros((len(images), 12, 12))
-    N[:, 0:4, 0:4] = N[:, 4:8, 4:8] = gram
-    N[:, 0:4, 8:12] = N[:, 8:12, 0:4] = -weighted[:, 0]
-    N[:, 4:8, 8:12] = N[:, 8:12, 4:8] = -weighted[:, 1]
-    N[:, 8:12, 8:12] = weighted[:, 2]
-    if formulation == "normalized":
-        m = np.linalg.eigh(N)[1][:, :, 0]
-    else:
-        c = np.zeros(12)
-        c[8:12] = Tw[:, 3]  # m34 of the caller's M is m3 of the normalised one times Tw's last column
-        y = np.linalg.solve(N, np.broadcast_to(c, (len(images), 12))[..., None])[..., 0]
-        m = y / (y @ c)[:, None]
-    Ti_inv = np.zeros((len(images), 3, 3))
-    Ti_inv[:, 0, 0] = Ti_inv[:, 1, 1] = 1.0 / scale
-    Ti_inv[:, :2, 2] = centroid[:, 0, :]
-    Ti_inv[:, 2, 2] = 1.0
-    M = Ti_inv @ m.reshape(-1, 3, 4) @ Tw
-    if formulation == "normalized":
-        M = M / np.linalg.norm(M[:, 2, :3], axis=1)[:, None, None]
-    depth = world @ M[:, 2, :3].transpose() + M[:, 2, 3]  # (N, K): as _orient, for the whole stack
-    return np.where((np.sign(depth).sum(axis=0) < 0)[:, None, None], -M, M)
+    return dlt_normal_equations(world, images).solve(formulation)
 
 
 def _normalized_dlt(world: np.ndarray, image: np.ndarray) -> np.ndarray:

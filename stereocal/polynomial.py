@@ -24,21 +24,24 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 
 from .errors import IllConditionedError, InputError
 from .validation import as_points
 
 __all__ = ["BASES", "SCALINGS", "MAX_CONDITION", "Scaling", "monomial_exponents", "n_terms", "design_matrix",
            "design_from_exponents", "design_condition", "AxisPolynomial", "fit_axis_polynomial",
-           "graded_exponents", "fit_axis_polynomials", "ErrorModel"]
+           "graded_exponents", "PolynomialFits", "fit_axis_polynomials", "ErrorModel"]
 
 BASES = ("tensor", "total")
 SCALINGS = ("image", "bbox", "raw")
 #: Design matrices with a larger 2-norm condition number are refused.
 MAX_CONDITION = 1e12
+EPS = np.finfo(float).eps
 
 @dataclass(frozen=True)
 class Scaling:
@@ -50,7 +53,7 @@ class Scaling:
     sv: float = 1.0
 
     def apply(self, uv: np.ndarray) -> np.ndarray:
-        return np.column_stack([(uv[:, 0] - self.cu) / self.su, (uv[:, 1] - self.cv) / self.sv])
+        return (uv - np.array([self.cu, self.cv])) / np.array([self.su, self.sv])
 
     @classmethod
     def make(cls, kind: str, image_size=None, uv: np.ndarray | None = None) -> "Scaling":
@@ -167,8 +170,8 @@ def fit_axis_polynomial(uv: np.ndarray, target: np.ndarray, order: int, *, basis
         If there are fewer points than coefficients, or the design matrix's
         condition number exceeds ``max_condition``.
     """
-    fitted, failures = fit_axis_polynomials(uv, np.asarray(target, dtype=float)[:, None], [order], basis=basis,
-                                            scaling=scaling, max_condition=max_condition, names=(name,))
+    fitted, failures, _ = fit_axis_polynomials(uv, np.asarray(target, dtype=float)[:, None], [order], basis=basis,
+                                               scaling=scaling, max_condition=max_condition, names=(name,))
     if failures:
         raise IllConditionedError(failures[order])
     return fitted[order][0]
@@ -188,33 +191,45 @@ def graded_exponents(order: int, basis: str) -> tuple[np.ndarray, dict]:
     return graded, positions
 
 
-def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: str = "tensor",
-                         scaling: Scaling = Scaling(), max_condition: float = MAX_CONDITION,
-                         names=("delta",)) -> tuple[dict, dict]:
-    """Least-squares fits of eq. (7) to each column of ``targets`` at every order, from one factorisation.
+class PolynomialFits(NamedTuple):
+    """What :func:`fit_axis_polynomials` returns.
 
-    The terms of the largest order are ordered so that each lower order's come
-    first (:func:`graded_exponents`); one QR decomposition of that design matrix gives
-    every order's least squares (its leading triangular block) and its exact
-    condition number (the singular values of that block), for all targets at
-    once. Where the condition number is so large that a pseudo-inverse would
-    truncate singular values (only with ``max_condition`` raised beyond about
-    1e13), the order is fitted by SVD as ``numpy.linalg.lstsq`` does.
-
-    Returns
-    -------
     fitted : dict
         Order -> one :class:`AxisPolynomial` per column of ``targets``.
     failures : dict
         Order -> why it cannot be fitted (fewer points than coefficients, or a
         condition number above ``max_condition``).
+    values : dict
+        Order -> the fitted polynomials at the fitted pixels, ``(N, n_targets)``
+        (the corrections eq. 8 applies to the calibration points).
+    """
+
+    fitted: dict
+    failures: dict
+    values: dict
+
+
+def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: str = "tensor",
+                         scaling: Scaling = Scaling(), max_condition: float = MAX_CONDITION,
+                         names=("delta",)) -> PolynomialFits:
+    """Least-squares fits of eq. (7) to each column of ``targets`` at every order, from one factorisation.
+
+    The terms of the largest order are ordered so that each lower order's come
+    first (:func:`graded_exponents`). One QR decomposition of that design matrix,
+    with the targets as extra columns, gives every order's least squares (the
+    leading block of the triangular factor, whose inverse's leading block is its
+    inverse) and its exact condition number (the singular values of that block),
+    for all targets at once. Where the condition number is so large that a
+    pseudo-inverse would truncate singular values (only with ``max_condition``
+    raised beyond about 1e13), the order is fitted by SVD as ``numpy.linalg.lstsq`` does.
     """
     orders = sorted(set(int(o) for o in orders))
     top, positions = graded_exponents(orders[-1], basis)
     A = design_from_exponents(scaling.apply(uv), top)
-    Q, R = np.linalg.qr(A)
-    qt = Q.T @ targets
-    fitted, failures = {}, {}
+    n_top = len(top)
+    R = np.linalg.qr(np.concatenate([A, targets], axis=1), mode="r")
+    qt = R[:n_top, n_top:]  # Q^T targets
+    failures, conds = {}, {}
     for order in orders:
         p = n_terms(order, basis)
         if len(uv) < p:
@@ -222,20 +237,27 @@ def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: 
                                f"{len(uv)} points to fit them; lower the order or add points")
             continue
         s = np.linalg.svd(R[:p, :p], compute_uv=False)
-        cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+        conds[order] = cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
         if not cond <= max_condition:
             failures[order] = (f"{names[0]}: the order-{order} design matrix has condition number {cond:.2e} > "
                                f"{max_condition:.0e}; the coefficients cannot be trusted (scale the coordinates "
                                "or lower the order)")
-            continue
-        if cond * max(len(uv), p) * np.finfo(float).eps < 1:
-            coef = scipy.linalg.solve_triangular(R[:p, :p], qt[:p])[positions[order]]
+    direct = [o for o, c in conds.items() if o not in failures and c * max(len(uv), n_terms(o, basis)) * EPS < 1]
+    if direct:  # one triangular inverse: the leading block of the inverse is the inverse of the leading block
+        R_inv = scipy.linalg.lapack.dtrtri(R[:n_terms(direct[-1], basis), :n_terms(direct[-1], basis)])[0]
+    fitted, values = {}, {}
+    for order in (o for o in orders if o not in failures):
+        p = n_terms(order, basis)
+        if order in direct:
+            graded = R_inv[:p, :p] @ qt[:p]
+            values[order] = A[:, :p] @ graded
+            coef = graded[positions[order]]
         else:
-            exps = monomial_exponents(order, basis)
-            coef = np.linalg.lstsq(design_from_exponents(scaling.apply(uv), exps), targets, rcond=None)[0]
-        fitted[order] = [AxisPolynomial(order, basis, coef[:, k].copy(), scaling, cond)
+            coef = np.linalg.lstsq(A[:, positions[order]], targets, rcond=None)[0]
+            values[order] = A[:, positions[order]] @ coef
+        fitted[order] = [AxisPolynomial(order, basis, coef[:, k].copy(), scaling, conds[order])
                          for k in range(targets.shape[1])]
-    return fitted, failures
+    return PolynomialFits(fitted, failures, values)
 
 
 @dataclass(frozen=True, eq=False)

@@ -24,7 +24,14 @@ machine, in one process, on the same point sets for every method:
     One ``cv2.calibrateCamera`` call on the same points of the left camera, with
     the flags and termination criteria :func:`stereocal.baselines.fit_opencv_camera`
     uses, from its first start (:func:`stereocal.baselines.opencv_guesses`,
-    computed outside the timed region: only the call is timed).
+    computed outside the timed region: only the call is timed). Its cost is
+    chaotic in that start: Levenberg-Marquardt stops when a step changes the
+    parameters by less than 1e-10, and a perturbation of the guess at the level
+    of round-off (1e-14 relative) changes the number of iterations it takes. On
+    the 300 points one such perturbation took the call from 20 to 13 ms, and 30
+    of them spread it from 12 to 21 ms. So each run of this case starts from its
+    own perturbation of the guess (:func:`opencv_starts`, seeded), and the
+    median is that of a typical call, not of one lucky or unlucky start.
 
 The point sets come from the paper-like synthetic rig of :mod:`stereocal.scene`
 with the scenario's default lens and noise and a dense cube grid: spacing
@@ -48,6 +55,7 @@ machine, its load and its BLAS; nothing here asserts on them.
 from __future__ import annotations
 
 import gc
+import itertools
 import os
 import platform
 import sys
@@ -62,7 +70,8 @@ from .points import MultiViewPoints
 
 __all__ = ["METHODS", "METHOD_DESCRIPTIONS", "BENCH_SPACING", "DENSE_SPACING", "MIN_POINTS", "DEFAULT_SIZES",
            "PointSet", "parse_sizes", "available_points", "make_point_sets", "method_calls", "time_methods",
-           "add_ratios", "growth_exponents", "machine_info", "format_table", "results_frame", "run_benchmark"]
+           "add_ratios", "growth_exponents", "opencv_starts", "OPENCV_JITTER", "machine_info", "format_table",
+           "results_frame", "run_benchmark"]
 
 METHODS = ("linear", "paper", "sweep81", "improved", "tsai", "opencv")
 METHOD_DESCRIPTIONS = {
@@ -81,6 +90,8 @@ DEFAULT_SIZES = (50, 300, 3000, 30000)
 DEFAULT_SEED = 0
 #: Beyond this many points a case runs at most ``LARGE_REPEATS`` timed runs (a default run stays short).
 LARGE, LARGE_REPEATS = 10000, 3
+#: Relative perturbation of OpenCV's intrinsic guess from one timed run to the next (round-off level).
+OPENCV_JITTER = 1e-14
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,15 +168,28 @@ def method_calls(point_set: PointSet) -> dict:
 
     pts, size = point_set.points, point_set.image_size
     world, left = pts.world, pts.left
-    K_guess = opencv_guesses(world, left, image_size=size)["dlt_K"]
+    starts = itertools.cycle(opencv_starts(opencv_guesses(world, left, image_size=size)["dlt_K"], seed=point_set.seed))
     return {
         "linear": lambda: fit_dlt(world, left),
         "paper": lambda: fit_paper_camera(world, left, image_size=size, orders=(3, 2)),
         "sweep81": lambda: sweep_orders(pts, image_size=size, strict=False),
         "improved": lambda: fit_method("improved", pts, image_size=size),
         "tsai": lambda: fit_tsai_camera(world, left, image_size=size),
-        "opencv": lambda: calibrate_camera_call(world, left, size, K_guess),
+        "opencv": lambda: calibrate_camera_call(world, left, size, next(starts)),
     }
+
+
+def opencv_starts(K, count: int = 16, *, seed: int = DEFAULT_SEED) -> list[np.ndarray]:
+    """``count`` intrinsic guesses for the timed OpenCV calls: ``K`` itself, then ``K`` with its
+    focal lengths and principal point each multiplied by ``1 + OPENCV_JITTER * z``, z standard
+    normal (seeded): the same start to round-off, whose iteration counts differ."""
+    rng = np.random.default_rng(seed)
+    out = [np.array(K, dtype=float)]
+    for _ in range(count - 1):
+        Kp = out[0].copy()
+        Kp[[0, 1, 0, 1], [0, 1, 2, 2]] *= 1.0 + OPENCV_JITTER * rng.standard_normal(4)
+        out.append(Kp)
+    return out
 
 
 def _check_count(value, name: str) -> int:

@@ -57,6 +57,17 @@ def test_every_method_has_a_call_that_runs(tiny_sets):
     assert calls["improved"]().name == "improved"
 
 
+def test_opencv_starts_are_the_guess_to_round_off():
+    K = np.array([[3000.0, 0.0, 1000.0], [0.0, 2900.0, 1400.0], [0.0, 0.0, 1.0]])
+    starts = bench.opencv_starts(K, 8, seed=3)
+    assert len(starts) == 8 and np.array_equal(starts[0], K)
+    assert len({s.tobytes() for s in starts}) == 8  # every run its own start
+    for s in starts:
+        assert np.abs(s - K).max() <= 10 * bench.OPENCV_JITTER * np.abs(K).max()
+        assert (s[[0, 1, 2, 2, 2], [1, 0, 0, 1, 2]] == [0, 0, 0, 0, 1]).all()  # still a zero-skew K
+    assert all(np.array_equal(a, b) for a, b in zip(starts, bench.opencv_starts(K, 8, seed=3)))  # seeded
+
+
 def test_ratios_and_growth_are_computed_from_the_rows():
     rows = [{"method": m, "n_points": n, "median_s": c * n**g, "min_s": 0.5 * c * n**g, "max_s": 2 * c * n**g,
              "repeats": 1} for m, c, g in (("opencv", 1e-4, 0.5), ("paper", 1e-6, 1.0), ("sweep81", 1e-7, 1.5))

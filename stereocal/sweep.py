@@ -148,48 +148,54 @@ def _check_cameras(points) -> None:
         check_calibration_points(*points.view(c))
 
 
-def _combination_errors(families, points, orders) -> dict:
+def _combination_errors(families, points, orders, *, calibration: bool = False) -> tuple[list, np.ndarray]:
     """Signed 3-D errors of ``points`` for every fittable combination (NaN where < 2 cameras see).
 
+    Returns the combinations and their errors ``(n_combinations, N, 3)``.
     Each camera's normal-equation terms (eq. 9) are computed once per fitted
     ``(P, Q)``; a combination's are their sum, and every combination and point
-    is solved at once (:mod:`~stereocal.triangulation`).
+    is solved at once (:mod:`~stereocal.triangulation`). ``calibration=True``
+    says that ``points`` are the families' own calibration points, whose
+    corrections the fits kept (:attr:`~stereocal.correction.OrderFamily.at_points`).
     """
     seen = points.seen
     per_camera = []
     for fam, uv, s in zip(families, points.pixels, seen):
-        du, dv = fam.errors_at(uv[s])
         pairs = [pq for pq in itertools.product(orders, orders) if pq in fam.M]
+        if not pairs:
+            return [], np.empty((0, len(points), 3))
+        du, dv = fam.at_points if calibration else fam.errors_at(uv[s])
+        where = slice(None) if s.all() else s
         corrected = np.repeat(uv[None], len(pairs), axis=0)
-        for k, (P, Q) in enumerate(pairs):
-            corrected[k, s, 0] += du[P]
-            corrected[k, s, 1] += dv[Q]
-        terms = camera_normal_terms(np.stack([fam.M[pq] for pq in pairs]), corrected) if pairs else None
-        per_camera.append((pairs, terms))
-    if any(not pairs for pairs, _ in per_camera):
-        return {}
+        corrected[:, where, 0] += np.stack([du[P] for P, _ in pairs])
+        corrected[:, where, 1] += np.stack([dv[Q] for _, Q in pairs])
+        per_camera.append((pairs, camera_normal_terms(np.stack([fam.M[pq] for pq in pairs]), corrected)))
     combos = [sum(pqs, ()) for pqs in itertools.product(*(pairs for pairs, _ in per_camera))]
-    ok = np.flatnonzero(seen.sum(axis=0) >= 2)
-    errors = np.full((len(combos), len(points), 3), np.nan)
+    ok = seen.sum(axis=0) >= 2
+    every = bool(ok.all())
+    errors = np.empty((len(combos), len(points), 3)) if every else np.full((len(combos), len(points), 3), np.nan)
+    ok = np.flatnonzero(ok)
     step = max(1, _COMBINED_POINTS // len(combos))  # a few million combined terms at a time
     for start in range(0, len(ok), step):
-        idx = ok[start:start + step]
+        idx = slice(start, start + step) if every else ok[start:start + step]
         total = per_camera[0][1][:, :, idx]
-        for _, terms in per_camera[1:]:  # every combination: a sum over the cameras
-            total = (total[:, :, None] + terms[:, None][:, :, :, idx]).reshape(10, -1, len(idx))
-        errors[:, idx] = solve_normal_terms(total) - points.world[idx]
-    return dict(zip(combos, errors))
+        for _, terms in per_camera[1:]:  # every combination: a sum over the cameras, laid out contiguously
+            part = terms[:, :, idx]
+            out = np.empty((10, total.shape[1], part.shape[1], part.shape[2]))
+            total = np.add(total[:, :, None], part[:, None], out=out).reshape(10, -1, part.shape[2])
+        errors[:, idx] = solve_normal_terms(total).reshape(len(combos), -1, 3) - points.world[idx]
+    return combos, errors
 
 
 #: Points times combinations solved together by :func:`_combination_errors`.
 _COMBINED_POINTS = 250_000
 
 
-def _table(errors: dict, columns: list[str]) -> pd.DataFrame:
-    if not errors:
+def _table(combos: list, errors: np.ndarray, columns: list[str]) -> pd.DataFrame:
+    if not combos:
         return pd.DataFrame(columns=columns)
-    stats = error_statistics(np.stack(list(errors.values())), 0.0)
-    combos = np.array(list(errors), dtype=int)
+    stats = error_statistics(errors, 0.0)
+    combos = np.array(combos, dtype=int)
     return pd.DataFrame({**{c: combos[:, k] for k, c in enumerate(columns)}, **stats})
 
 
@@ -223,7 +229,7 @@ def sweep_orders(calibration, evaluation=None, *, image_size=None, options: Pape
     orders = _check_orders(candidate_orders)
     families = _families(calibration, orders, options, image_size, strict)
     _warn_failures(families, calibration.names)
-    table = _table(_combination_errors(families, evaluation or calibration, orders),
+    table = _table(*_combination_errors(families, evaluation or calibration, orders, calibration=evaluation is None),
                    order_columns(calibration.names))
     if table.empty:
         raise IllConditionedError("candidate_orders: no order combination can be fitted to these points")
@@ -247,7 +253,7 @@ def cross_validate_orders(calibration, *, image_size=None, options: PaperOptions
     for held in kfold_indices(len(calibration), folds, seed):
         train = np.setdiff1d(np.arange(len(calibration)), held)
         families = _families(calibration.subset(train), orders, options, image_size, False, checked=False)
-        errs = _combination_errors(families, calibration.subset(held), orders)
+        errs = dict(zip(*_combination_errors(families, calibration.subset(held), orders)))
         skipped |= set(itertools.product(orders, repeat=2 * calibration.n_cameras)) - set(errs)
         for combo, e in errs.items():
             pooled.setdefault(combo, []).append(e)
@@ -258,7 +264,7 @@ def cross_validate_orders(calibration, *, image_size=None, options: PaperOptions
     if not complete:
         raise IllConditionedError("candidate_orders: no order combination can be fitted in every "
                                   "cross-validation fold; lower the orders or add points")
-    return _table(complete, order_columns(calibration.names))
+    return _table(list(complete), np.stack(list(complete.values())), order_columns(calibration.names))
 
 
 def camera_order_table(world, image, *, image_size=None, options: PaperOptions = PaperOptions(),
@@ -290,7 +296,7 @@ def camera_order_table(world, image, *, image_size=None, options: PaperOptions =
     if not complete:
         raise IllConditionedError("candidate_orders: no (P, Q) can be fitted in every cross-validation fold; "
                                   "lower the orders or add points")
-    return _table(complete, ["P", "Q"])
+    return _table(list(complete), np.stack(list(complete.values())), ["P", "Q"])
 
 
 def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int, ...]:

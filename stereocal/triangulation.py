@@ -52,7 +52,14 @@ def camera_normal_terms(M, pixels) -> np.ndarray:
     then ``(10, K, N)``.
     """
     M = np.asarray(M, dtype=float)
-    M = normalize_projection(M) if M.ndim == 2 else np.stack([normalize_projection(m) for m in M])
+    if M.ndim == 2:
+        M = normalize_projection(M)
+    else:  # normalize_projection for the whole stack at once
+        n3 = np.linalg.norm(M[:, 2, :3], axis=1)
+        if not (n3 >= 1e-300).all():
+            raise DegenerateConfigurationError("M: the first three entries of its third row are zero")
+        M = M / n3[:, None, None]
+        M = np.where((np.linalg.det(M[:, :, :3]) < 0)[:, None, None], -M, M)
     uv = np.asarray(pixels, dtype=float)
     seen = ~np.isnan(uv[..., 0])
     u, v = np.where(seen, uv[..., 0], 0.0), np.where(seen, uv[..., 1], 0.0)
@@ -68,31 +75,33 @@ def camera_normal_terms(M, pixels) -> np.ndarray:
 class _Shifted3:
     """``(N3 - lambda I) x = rhs`` for packed symmetric blocks, by their adjugate, for any shift.
 
-    The cofactors of ``N3 - lambda I`` are polynomials in ``lambda`` whose
-    coefficients depend on N3 only: computed once, each shifted solve costs a
-    few vectorised products (no per-matrix LAPACK call).
+    ``adj(N3 - lambda I) = adj(N3) - lambda (tr(N3) I - N3) + lambda^2 I`` and
+    ``det(N3 - lambda I) = det(N3) - lambda m + lambda^2 tr(N3) - lambda^3``
+    (``m`` the sum of the principal 2x2 minors). With ``p = adj(N3) rhs`` and
+    ``q = tr(N3) rhs - N3 rhs`` computed once, a shifted solve is
+    ``x = (p - lambda (q - lambda rhs)) / det(N3 - lambda I)``: a dozen
+    vectorised products, no per-matrix LAPACK call.
     """
 
     def __init__(self, n, rhs):
         n00, n01, n02, _, n11, n12, _, n22, _, _ = n
-        self.n, self.rhs = n, rhs
-        self.A, self.D, self.F = n11 * n22 - n12 * n12, n00 * n22 - n02 * n02, n00 * n11 - n01 * n01
-        self.B, self.C, self.E = n02 * n12 - n01 * n22, n01 * n12 - n02 * n11, n01 * n02 - n00 * n12
-        self.tA, self.tD, self.tF = n11 + n22, n00 + n22, n00 + n11
+        r0, r1, r2 = self.rhs = rhs
+        A, D, F = n11 * n22 - n12 * n12, n00 * n22 - n02 * n02, n00 * n11 - n01 * n01
+        B, C, E = n02 * n12 - n01 * n22, n01 * n12 - n02 * n11, n01 * n02 - n00 * n12
+        self.det = n00 * A + n01 * B + n02 * C
+        self.minors, self.trace = A + D + F, n00 + n11 + n22
+        self.p = (A * r0 + B * r1 + C * r2, B * r0 + D * r1 + E * r2, C * r0 + E * r1 + F * r2)
+        n3r = (n00 * r0 + n01 * r1 + n02 * r2, n01 * r0 + n11 * r1 + n12 * r2, n02 * r0 + n12 * r1 + n22 * r2)
+        self.q = tuple(self.trace * r - m for r, m in zip(rhs, n3r))
 
     def solve(self, shift=None):
         """``(x, det)``; ``shift`` None is the unshifted solve."""
-        (n00, n01, n02), (r0, r1, r2) = (self.n[0], self.n[1], self.n[2]), self.rhs
-        A, B, C, D, E, F = self.A, self.B, self.C, self.D, self.E, self.F
-        if shift is not None:
-            sq = shift * shift
-            A, D, F = A - shift * self.tA + sq, D - shift * self.tD + sq, F - shift * self.tF + sq
-            B, C, E = B + shift * n01, C + shift * n02, E + shift * self.n[5]
-            n00 = n00 - shift
-        det = n00 * A + n01 * B + n02 * C
+        if shift is None:
+            inv = 1.0 / self.det
+            return tuple(p * inv for p in self.p), self.det
+        det = ((self.trace - shift) * shift - self.minors) * shift + self.det
         inv = 1.0 / det
-        return ((A * r0 + B * r1 + C * r2) * inv, (B * r0 + D * r1 + E * r2) * inv,
-                (C * r0 + E * r1 + F * r2) * inv), det
+        return tuple((p - shift * (q - shift * r)) * inv for p, q, r in zip(self.p, self.q, self.rhs)), det
 
 
 def _rayleigh(n, x, shift) -> np.ndarray:
@@ -126,10 +135,10 @@ def solve_normal_terms(n, *, method: str = "homogeneous") -> np.ndarray:
     if method not in TRIANGULATION_METHODS:
         raise InputError(f"method: expected one of {TRIANGULATION_METHODS}, got {method!r}")
     n = np.asarray(n, dtype=float)
-    flat = n.reshape(10, -1)
+    flat = np.ascontiguousarray(n.reshape(10, -1))  # each entry's row contiguous, in every chunk too
     # In chunks that stay in the processor's cache: the solve is a few dozen
     # element-wise products, bound by memory traffic on large batches.
-    X = np.concatenate([_solve_chunk(np.ascontiguousarray(flat[:, k:k + CHUNK]), method)
+    X = np.concatenate([_solve_chunk(flat[:, k:k + CHUNK], method)
                         for k in range(0, flat.shape[1], CHUNK)], axis=0) if flat.shape[1] else np.empty((0, 3))
     return X.reshape(n.shape[1:] + (3,))
 
@@ -166,15 +175,17 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
     solved exactly, by an eigendecomposition of their 4x4 matrices.
     """
     shift = 0.0
+    size = max(float(np.abs(c).max()) for c in x)  # the scale of the chunk's points, for the stopping test
     for _ in range(MAX_ITERATIONS):
         shift = _rayleigh(n, x, shift)
         new, _ = system.solve(shift)
-        step = np.maximum(np.maximum(np.abs(new[0] - x[0]), np.abs(new[1] - x[1])), np.abs(new[2] - x[2]))
+        delta = [np.abs(a - b) for a, b in zip(new, x)]
         x = new
-        size = np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.abs(x[2]))
         # convergence is quadratic: after a step of 1e-7 the error is far below 1e-12
-        if np.max(step) <= QUADRATIC_STOP * np.max(size):
+        if max(float(d.max()) for d in delta) <= QUADRATIC_STOP * size:
             break
+    step = np.maximum(np.maximum(delta[0], delta[1]), delta[2])
+    size = np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.abs(x[2]))
     bad = (step > QUADRATIC_STOP * size) | ~(_rayleigh(n, x, shift) <= 0.01 * 4.0 * det / (3.0 * scale) ** 2)
     if bad.any():
         N = np.empty((int(bad.sum()), 4, 4))

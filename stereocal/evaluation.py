@@ -17,6 +17,7 @@ import numpy as np
 
 from .camera import project
 from .errors import ConvergenceError, InputError, StereocalError
+from .numeric import median_last_axis
 
 __all__ = ["error_statistics", "distance_statistics", "kfold_indices", "default_folds", "reprojection_residuals",
            "residual_space", "point_errors", "HeldOut", "held_out_errors", "errors_on_test_set", "outlier_threshold",
@@ -50,22 +51,24 @@ def error_statistics(estimated, truth) -> dict:
     set of the batch.
     """
     e = np.asarray(estimated, dtype=float) - np.asarray(truth, dtype=float)
-    finite = np.isfinite(e).all(axis=tuple(range(e.ndim - 2)) + (e.ndim - 1,))
-    if not finite.all():
+    if not np.isfinite(e).all():
+        finite = np.isfinite(e).all(axis=tuple(range(e.ndim - 2)) + (e.ndim - 1,))
         e = e[..., finite, :]
     axes = "XYZ" if e.shape[-1] == 3 else "uv"
+    n = e.shape[-2]
     by_axis = np.ascontiguousarray(np.moveaxis(e, -1, -2))  # (..., dim, N): reductions along contiguous rows
     mean = by_axis.mean(axis=-1)
-    square = by_axis * by_axis
-    var = ((by_axis - mean[..., None]) ** 2).mean(axis=-1)
+    dev = by_axis - mean[..., None]
+    var = np.einsum("...i,...i->...", dev, dev) / n
+    mean_square = np.einsum("...i,...i->...", by_axis, by_axis) / n
     out = {}
     for j, a in enumerate(axes):
         out[f"mean_{a}"], out[f"var_{a}"] = mean[..., j], var[..., j]
-        out[f"rms_{a}"] = np.sqrt(square[..., j, :].mean(axis=-1))
-    d2 = square.sum(axis=-2)
+        out[f"rms_{a}"] = np.sqrt(mean_square[..., j])
+    d2 = np.einsum("...ij,...ij->...j", by_axis, by_axis)
     d = np.sqrt(d2)
-    out.update(mean_dist=d.mean(axis=-1), median_dist=np.median(d, axis=-1), rms_dist=np.sqrt(d2.mean(axis=-1)),
-               max_dist=d.max(axis=-1), mean_abs=np.abs(by_axis).mean(axis=(-2, -1)))
+    out.update(mean_dist=d.mean(axis=-1), median_dist=median_last_axis(d), rms_dist=np.sqrt(d2.mean(axis=-1)),
+               max_dist=d.max(axis=-1), mean_abs=np.abs(by_axis).sum(axis=(-2, -1)) / (n * e.shape[-1]))
     return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in out.items()}
 
 

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.linalg
 
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
+from .numeric import median_last_axis
 from .validation import (as_matrix, as_points, check_duplicates, check_image_spread,
                          check_not_coplanar, check_same_length)
 
@@ -310,7 +311,7 @@ def check_origin_depth(world: np.ndarray, M: np.ndarray) -> None:
     the camera: m34 is its depth. Near the camera's focal plane the constraint is
     ill-posed and the least squares silently fails."""
     depth = world @ M[2, :3] + M[2, 3]
-    if abs(M[2, 3]) < MIN_ORIGIN_DEPTH * np.median(np.abs(depth)):
+    if abs(M[2, 3]) < MIN_ORIGIN_DEPTH * median_last_axis(np.abs(depth)):
         raise IllConditionedError(
             f"world: the world origin lies near the camera's focal plane (its depth "
             f"{M[2, 3]:.3g} against a median point depth of {np.median(np.abs(depth)):.3g}); "

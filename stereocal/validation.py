@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import DegenerateConfigurationError, InputError
+from .numeric import median_last_axis
 
 __all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
            "check_duplicates", "check_not_coplanar", "check_image_spread"]
@@ -68,17 +69,28 @@ def check_same_length(**arrays: np.ndarray) -> int:
     return next(iter(lengths.values()))
 
 
+#: Weights of the hash :func:`check_duplicates` sorts (irrational ratios, so that distinct rows of
+#: integers rarely share one; a shared one only costs the exact test).
+_HASH_WEIGHTS = np.array([1.0, np.sqrt(2.0) * 1e3, np.sqrt(3.0) * 1e6, np.sqrt(5.0) * 1e9])
+
+
 def check_duplicates(points: np.ndarray, name: str, *, rel_tol: float = 1e-9) -> None:
     """Raise if two rows of ``points`` coincide (to ``rel_tol`` of the point spread)."""
     # A robust scale (median absolute deviation): one far outlier must not make
     # every other point look like a duplicate of its neighbours.
     by_column = np.ascontiguousarray(points.T)  # medians along contiguous rows
-    scale = float(np.median(np.abs(by_column - np.median(by_column, axis=1)[:, None]), axis=1).max())
+    scale = float(median_last_axis(np.abs(by_column - median_last_axis(by_column)[:, None])).max())
     scale = scale or float(np.ptp(points, axis=0).max()) or 1.0
     keys = np.round(points / (scale * rel_tol))
-    order = np.lexsort(keys.T[::-1])
-    if not (keys[order[1:]] == keys[order[:-1]]).all(axis=1).any():
-        return  # the common case, without np.unique's cost
+    # Equal rows have equal hashes (element-wise products and sums, each exactly rounded
+    # the same way in every row): if no two hashes are equal, no two rows are (the common
+    # case, one sort of a vector); equal hashes are checked row by row below.
+    hashes = keys[:, 0].copy()
+    for j in range(1, keys.shape[1]):
+        hashes += keys[:, j] * _HASH_WEIGHTS[j % len(_HASH_WEIGHTS)]
+    hashes.sort()
+    if not (hashes[1:] == hashes[:-1]).any():
+        return
     _, first, counts = np.unique(keys, axis=0, return_index=True, return_counts=True)
     if (counts > 1).any():
         dup = int(first[np.argmax(counts > 1)])

@@ -73,44 +73,52 @@ def camera_normal_terms(M, pixels) -> np.ndarray:
 
 
 class _Shifted3:
-    """``(N3 - lambda I) x = rhs`` for packed symmetric blocks, by their adjugate, for any shift.
+    """``(N3 - lambda I) x = -n4`` for packed symmetric matrices ``N = [[N3, n4], [n4^T, n9]]``,
+    by the adjugate, for any shift.
 
     ``adj(N3 - lambda I) = adj(N3) - lambda (tr(N3) I - N3) + lambda^2 I`` and
     ``det(N3 - lambda I) = det(N3) - lambda m + lambda^2 tr(N3) - lambda^3``
-    (``m`` the sum of the principal 2x2 minors). With ``p = adj(N3) rhs`` and
-    ``q = tr(N3) rhs - N3 rhs`` computed once, a shifted solve is
-    ``x = (p - lambda (q - lambda rhs)) / det(N3 - lambda I)``: a dozen
+    (``m`` the sum of the principal 2x2 minors). With ``p = adj(N3) n4`` and
+    ``q = tr(N3) n4 - N3 n4`` computed once, a shifted solve is
+    ``x = -(p - lambda (q - lambda n4)) / det(N3 - lambda I)``: a dozen
     vectorised products, no per-matrix LAPACK call.
     """
 
-    def __init__(self, n, rhs):
-        n00, n01, n02, _, n11, n12, _, n22, _, _ = n
-        r0, r1, r2 = self.rhs = rhs
+    def __init__(self, n):
+        n00, n01, n02, r0, n11, n12, r1, n22, r2, _ = n
+        self.rhs = (r0, r1, r2)
         A, D, F = n11 * n22 - n12 * n12, n00 * n22 - n02 * n02, n00 * n11 - n01 * n01
         B, C, E = n02 * n12 - n01 * n22, n01 * n12 - n02 * n11, n01 * n02 - n00 * n12
         self.det = n00 * A + n01 * B + n02 * C
         self.minors, self.trace = A + D + F, n00 + n11 + n22
         self.p = (A * r0 + B * r1 + C * r2, B * r0 + D * r1 + E * r2, C * r0 + E * r1 + F * r2)
-        n3r = (n00 * r0 + n01 * r1 + n02 * r2, n01 * r0 + n11 * r1 + n12 * r2, n02 * r0 + n12 * r1 + n22 * r2)
-        self.q = tuple(self.trace * r - m for r, m in zip(rhs, n3r))
+        self.q = ((n11 + n22) * r0 - n01 * r1 - n02 * r2, (n00 + n22) * r1 - n01 * r0 - n12 * r2,
+                  (n00 + n11) * r2 - n02 * r0 - n12 * r1)
 
     def solve(self, shift=None):
         """``(x, det)``; ``shift`` None is the unshifted solve."""
         if shift is None:
-            inv = 1.0 / self.det
+            inv = -1.0 / self.det
             return tuple(p * inv for p in self.p), self.det
         det = ((self.trace - shift) * shift - self.minors) * shift + self.det
-        inv = 1.0 / det
+        inv = -1.0 / det
         return tuple((p - shift * (q - shift * r)) * inv for p, q, r in zip(self.p, self.q, self.rhs)), det
 
+    def take(self, index) -> "_Shifted3":
+        """The same systems for the points ``index`` only."""
+        out = object.__new__(_Shifted3)
+        out.det, out.minors, out.trace = self.det[index], self.minors[index], self.trace[index]
+        out.p, out.q, out.rhs = (tuple(c[index] for c in v) for v in (self.p, self.q, self.rhs))
+        return out
 
-def _rayleigh(n, x, shift) -> np.ndarray:
+
+def _rayleigh(n4, n9, x, shift) -> np.ndarray:
     """``Xh^T N Xh / |Xh|^2`` for ``Xh = (x, 1)``, the point's squared residual, where ``x`` solves
     ``(N3 - shift I) x = -n4``: then ``x^T N3 x = shift |x|^2 - n4 . x``, and the quadratic form
-    needs no product with N3."""
+    needs no product with N3 (``n4``: the entries ``N[:3, 3]``, ``n9 = N[3, 3]``)."""
     x0, x1, x2 = x
     norm2 = x0 * x0 + x1 * x1 + x2 * x2
-    return (n[3] * x0 + n[6] * x1 + n[8] * x2 + shift * norm2 + n[9]) / (1.0 + norm2)
+    return (n4[0] * x0 + n4[1] * x1 + n4[2] * x2 + shift * norm2 + n9) / (1.0 + norm2)
 
 
 def solve_normal_terms(n, *, method: str = "homogeneous") -> np.ndarray:
@@ -148,10 +156,10 @@ CHUNK = 8192
 
 
 def _solve_chunk(n: np.ndarray, method: str) -> np.ndarray:
-    system = _Shifted3(n, (-n[3], -n[6], -n[8]))
+    system = _Shifted3(n)
     with np.errstate(divide="ignore", invalid="ignore"):  # a singular block is refused just below
         x, det = system.solve()
-    scale = (n[0] + n[4] + n[7]) / 3.0
+    scale = system.trace / 3.0
     if np.any(~(det > MIN_RAY_CONDITIONING * scale**3)):
         raise DegenerateConfigurationError(
             "Ms/pixels: the cameras see a point along the same ray (coincident cameras or a point on the "
@@ -167,26 +175,44 @@ def _solve_chunk(n: np.ndarray, method: str) -> np.ndarray:
 def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
     """The shifted-solve iteration of :func:`solve_normal_terms`, with an exact fallback.
 
-    Its fixed point is the smallest eigenvalue's eigenvector when that
+    Each point iterates until its own step is below ``QUADRATIC_STOP`` of the
+    chunk's scale (its largest coordinate); once most have stopped, the others
+    go on alone. Its fixed
+    point is the smallest eigenvalue's eigenvector when that
     eigenvalue is well below the next one, which interlacing bounds from below
     by the smallest eigenvalue of N3, itself at least ``4 det(N3) / trace(N3)^2``.
     Points for which the converged residual is not far below that bound, or
     that did not converge (rays that do not meet: grossly wrong pixels), are
     solved exactly, by an eigendecomposition of their 4x4 matrices.
     """
-    shift = 0.0
     size = max(float(np.abs(c).max()) for c in x)  # the scale of the chunk's points, for the stopping test
+    n4, n9 = (n[3], n[6], n[8]), n[9]
+    at = None  # the points still iterating (None: all of them)
+    sub_n4, sub_n9, sub_system, sub_x, sub_shift = n4, n9, system, x, 0.0
     for _ in range(MAX_ITERATIONS):
-        shift = _rayleigh(n, x, shift)
-        new, _ = system.solve(shift)
-        delta = [np.abs(a - b) for a, b in zip(new, x)]
-        x = new
+        sub_shift = _rayleigh(sub_n4, sub_n9, sub_x, sub_shift)
+        new, _ = sub_system.solve(sub_shift)
+        sub_step = np.maximum(np.maximum(np.abs(new[0] - sub_x[0]), np.abs(new[1] - sub_x[1])),
+                              np.abs(new[2] - sub_x[2]))
+        if at is None:
+            x, shift, step = list(new), sub_shift, sub_step
+        else:
+            for c in range(3):
+                x[c][at] = new[c]
+            shift[at], step[at] = sub_shift, sub_step
         # convergence is quadratic: after a step of 1e-7 the error is far below 1e-12
-        if max(float(d.max()) for d in delta) <= QUADRATIC_STOP * size:
+        going = sub_step > QUADRATIC_STOP * size
+        n_going = int(np.count_nonzero(going))
+        if not n_going:
             break
-    step = np.maximum(np.maximum(delta[0], delta[1]), delta[2])
-    size = np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.abs(x[2]))
-    bad = (step > QUADRATIC_STOP * size) | ~(_rayleigh(n, x, shift) <= 0.01 * 4.0 * det / (3.0 * scale) ** 2)
+        if 2 * n_going <= len(going):  # most have converged: iterate on the others only
+            keep = np.flatnonzero(going)
+            at = keep if at is None else at[keep]
+            sub_n4, sub_n9 = tuple(c[at] for c in n4), n9[at]
+            sub_system, sub_x, sub_shift = system.take(at), [c[at] for c in x], shift[at]
+        else:
+            sub_x = new
+    bad = (step > QUADRATIC_STOP * size) | ~(_rayleigh(n4, n9, x, shift) <= 0.01 * 4.0 * det / (3.0 * scale) ** 2)
     if bad.any():
         N = np.empty((int(bad.sum()), 4, 4))
         for k, (i, j) in enumerate(PACKED):

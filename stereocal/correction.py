@@ -359,7 +359,9 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
     family = OrderFamily(M_initial, central, du, dv, {}, failures, (at_u, at_v))
     pairs = [(P, Q) for P in orders_u for Q in orders_v if P in du and Q in dv]
     if pairs:
-        corrected = np.stack([image + np.column_stack([at_u[P], at_v[Q]]) for P, Q in pairs])
+        corrected = np.empty((len(pairs), len(image), 2))  # eq. (8): every pair's corrected points
+        corrected[:, :, 0] = image[:, 0] + np.stack([at_u[P] for P, _ in pairs])
+        corrected[:, :, 1] = image[:, 1] + np.stack([at_v[Q] for _, Q in pairs])
         family.M.update(zip(pairs, refit_dlt(world, corrected, formulation=options.dlt)))
     return family
 

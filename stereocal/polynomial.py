@@ -191,6 +191,13 @@ def graded_exponents(order: int, basis: str) -> tuple[np.ndarray, dict]:
     return graded, positions
 
 
+def _singular_values(R: np.ndarray) -> np.ndarray:
+    """Singular values of a small square matrix, by LAPACK's ``dgesdd`` called directly
+    (``numpy.linalg.svd``'s own wrapping costs as much as the work at these sizes)."""
+    _, s, _, info = scipy.linalg.lapack.dgesdd(R, compute_uv=0)
+    return s if info == 0 else np.linalg.svd(R, compute_uv=False)
+
+
 class PolynomialFits(NamedTuple):
     """What :func:`fit_axis_polynomials` returns.
 
@@ -227,8 +234,8 @@ def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: 
     top, positions = graded_exponents(orders[-1], basis)
     A = design_from_exponents(scaling.apply(uv), top)
     n_top = len(top)
-    R = np.linalg.qr(np.concatenate([A, targets], axis=1), mode="r")
-    qt = R[:n_top, n_top:]  # Q^T targets
+    factored = scipy.linalg.lapack.dgeqrf(np.concatenate([A, targets], axis=1))[0]  # Householder QR
+    R, qt = np.triu(factored[:n_top, :n_top]), factored[:n_top, n_top:]  # and Q^T targets
     failures, conds = {}, {}
     for order in orders:
         p = n_terms(order, basis)
@@ -236,7 +243,7 @@ def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: 
             failures[order] = (f"{names[0]}: order {order} ({basis} basis) has {p} coefficients but only "
                                f"{len(uv)} points to fit them; lower the order or add points")
             continue
-        s = np.linalg.svd(R[:p, :p], compute_uv=False)
+        s = _singular_values(R[:p, :p])
         conds[order] = cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
         if not cond <= max_condition:
             failures[order] = (f"{names[0]}: the order-{order} design matrix has condition number {cond:.2e} > "

@@ -47,7 +47,7 @@ from .correction import (PaperOptions, check_calibration_points, effective_n_cen
 from .polynomial import n_terms
 from .errors import IllConditionedError, InputError
 from .evaluation import error_statistics, kfold_indices
-from .triangulation import camera_normal_terms, solve_normal_terms
+from .triangulation import CHUNK, camera_normal_terms, solve_normal_terms
 from .validation import as_image_sizes
 
 __all__ = ["order_columns", "ORDER_COLUMNS", "sweep_orders", "cross_validate_orders", "camera_order_table",
@@ -178,12 +178,20 @@ def _combination_errors(families, points, orders, *, calibration: bool = False) 
     step = max(1, _COMBINED_POINTS // len(combos))  # a few million combined terms at a time
     for start in range(0, len(ok), step):
         idx = slice(start, start + step) if every else ok[start:start + step]
-        total = per_camera[0][1][:, :, idx]
-        for _, terms in per_camera[1:]:  # every combination: a sum over the cameras, laid out contiguously
+        rest = per_camera[-1][1][:, :, idx]
+        for _, terms in per_camera[-2:0:-1]:  # the other cameras' combinations: sums of their terms
             part = terms[:, :, idx]
-            out = np.empty((10, total.shape[1], part.shape[1], part.shape[2]))
-            total = np.add(total[:, :, None], part[:, None], out=out).reshape(10, -1, part.shape[2])
-        errors[:, idx] = solve_normal_terms(total).reshape(len(combos), -1, 3) - points.world[idx]
+            out = np.empty((10, part.shape[1], rest.shape[1], part.shape[2]))
+            rest = np.add(part[:, :, None], rest[:, None], out=out).reshape(10, -1, part.shape[2])
+        first = per_camera[0][1][:, :, idx]
+        # The first camera's pairs a few at a time: each block's sums are built where they are solved,
+        # in the processor's cache, rather than all written out and read back.
+        block = max(1, CHUNK // (rest.shape[1] * rest.shape[2]))
+        for b in range(0, first.shape[1], block):
+            part = first[:, b:b + block]
+            total = np.add(part[:, :, None], rest[:, None], out=np.empty((10, part.shape[1]) + rest.shape[1:]))
+            rows = slice(b * rest.shape[1], (b + part.shape[1]) * rest.shape[1])
+            errors[rows, idx] = solve_normal_terms(total.reshape(10, -1, rest.shape[2])) - points.world[idx]
     return combos, errors
 
 

@@ -23,7 +23,7 @@ from .errors import DegenerateConfigurationError, InputError
 from .linear import normalize_projection
 from .validation import as_matrix
 
-__all__ = ["triangulate", "camera_normal_terms", "solve_normal_terms", "PACKED", "TRIANGULATION_METHODS",
+__all__ = ["triangulate", "camera_normal_terms", "solve_normal_terms", "PACKED", "TRIANGULATION_METHODS", "CHUNK",
            "MIN_RAY_CONDITIONING"]
 
 TRIANGULATION_METHODS = ("homogeneous", "inhomogeneous")
@@ -66,7 +66,9 @@ def camera_normal_terms(M, pixels) -> np.ndarray:
     m = M[..., None, :, :] if M.ndim == 3 else M  # broadcast over the points
     a = [u * m[..., 2, k] - m[..., 0, k] for k in range(4)]
     b = [v * m[..., 2, k] - m[..., 1, k] for k in range(4)]
-    terms = np.stack([a[i] * a[j] + b[i] * b[j] for i, j in PACKED])
+    terms = np.empty((len(PACKED),) + u.shape)
+    for k, (i, j) in enumerate(PACKED):
+        np.add(a[i] * a[j], b[i] * b[j], out=terms[k])
     if not seen.all():
         terms[:, ~seen] = 0.0
     return terms

@@ -18,7 +18,7 @@ are in :mod:`stereocal.polynomial`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -26,7 +26,7 @@ import numpy as np
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
 from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_normal_equations, fit_dlt,
-                     hartley_transforms, normalize_projection, refit_dlt)
+                     hartley_transforms, inverse_conditions, normalize_projection, refit_dlt)
 from .polynomial import (BASES, MAX_CONDITION, SCALINGS, AxisPolynomial, ErrorModel, Scaling, design_from_exponents,
                          fit_axis_polynomials, graded_exponents)
 from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
@@ -219,27 +219,29 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
     needs a few dozen DLT conditionings, not one per added point. The number
     actually used is the length of the result (every point if no count passes).
     """
-    return _central_search(image, n, center, world, min_conditioning, min_rig_conditioning)[0]
+    return _central_search(image, n, center, world, min_conditioning=min_conditioning,
+                           min_rig_conditioning=min_rig_conditioning)[0]
 
 
-def _central_search(image, n, center, world, min_conditioning=MIN_CENTRAL_CONDITIONING,
+def _central_search(image, n, center, world, rig=None, *, min_conditioning=MIN_CENTRAL_CONDITIONING,
                     min_rig_conditioning=MIN_CENTRAL_RIG_CONDITIONING):
     """:func:`central_points`, and the normal equations of the chosen points at their own
-    scale (``None`` if not tested), which the central fit reuses."""
+    scale (``None`` if not tested), which the central fit reuses. ``rig``: the
+    :func:`~stereocal.linear.hartley_transforms` of all the points, if the caller has them."""
     d2 = ((image - np.asarray(center, dtype=float)) ** 2).sum(axis=1)
     order = np.argsort(d2, kind="stable")
     if world is None or n >= len(order):
         return np.sort(order[:n]), None
 
-    rig = hartley_transforms(world, image)
+    rig = hartley_transforms(world, image) if rig is None else rig
     tested = {}
 
     def well_posed(k: int) -> bool:  # both conditionings from normal matrices (their eigenvalues)
         sub = np.sort(order[:k])
         own = tested[k] = dlt_normal_equations(world[sub], image[sub][None])
-        at_rig = dlt_normal_equations(world[sub], image[sub][None], transforms=rig)
-        return bool(own.inverse_conditions()[0] >= min_conditioning
-                    and at_rig.inverse_conditions()[0] >= min_rig_conditioning)
+        ratio_own, ratio_rig = inverse_conditions(own, dlt_normal_equations(world[sub], image[sub][None],
+                                                                           transforms=rig))
+        return bool(ratio_own[0] >= min_conditioning and ratio_rig[0] >= min_rig_conditioning)
 
     lo, hi = n, n  # lo fails (or is the start), hi is the candidate
     while not well_posed(hi):
@@ -312,13 +314,13 @@ class OrderFamily:
         return ({o: values[:, j] for j, o in enumerate(self.du)},
                 {o: values[:, n_u + j] for j, o in enumerate(self.dv)})
 
-    def camera(self, P: int, Q: int, iterations: int = 1) -> PaperCamera:
-        """The :class:`PaperCamera` of orders ``(P, Q)``."""
+    def camera(self, P: int, Q: int, iterations: int = 1, hull: np.ndarray | None = None) -> PaperCamera:
+        """The :class:`PaperCamera` of orders ``(P, Q)`` (``hull``: see :class:`PaperCamera`)."""
         if (P, Q) not in self.M:
             raise IllConditionedError(f"orders: (P, Q) = ({P}, {Q}) could not be fitted: "
                                       f"{self.failures.get(('u', P)) or self.failures.get(('v', Q))}")
         return PaperCamera(self.M[(P, Q)], self.M_initial, ErrorModel(self.du[P], self.dv[Q]), self.central,
-                           iterations)
+                           iterations, hull)
 
 
 def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, options: PaperOptions = PaperOptions(),
@@ -338,9 +340,10 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
     if checked:
         check_calibration_points(world, image)
     image_size = None if image_size is None else as_image_size(image_size)
+    rig = hartley_transforms(world, image)  # shared by the central search and the refits
     if initial is None:
         n = effective_n_central(len(world), options.n_central)
-        central, equations = _central_search(image, n, _center_of(image_size, image), world)
+        central, equations = _central_search(image, n, _center_of(image_size, image), world, rig)
         M_initial = _central_fit(world[central], image[central], options.dlt, equations)
     else:
         M_initial, central = initial
@@ -362,7 +365,7 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
         corrected = np.empty((len(pairs), len(image), 2))  # eq. (8): every pair's corrected points
         corrected[:, :, 0] = image[:, 0] + np.stack([at_u[P] for P, _ in pairs])
         corrected[:, :, 1] = image[:, 1] + np.stack([at_v[Q] for _, Q in pairs])
-        family.M.update(zip(pairs, refit_dlt(world, corrected, formulation=options.dlt)))
+        family.M.update(zip(pairs, refit_dlt(world, corrected, formulation=options.dlt, world_transform=rig[0])))
     return family
 
 
@@ -426,7 +429,7 @@ def fit_paper_camera(world, image, *, image_size=None, orders=(3, 2),
         done += 1
         if _relative_change(M_prev, fam.M[(P, Q)]) < 1e-10:
             break
-    return replace(fam.camera(P, Q, done), hull=_convex_hull(np.asarray(image, dtype=float)))
+    return fam.camera(P, Q, done, hull=_convex_hull(np.asarray(image, dtype=float)))
 
 
 def _convex_hull(pixels: np.ndarray) -> np.ndarray:

@@ -31,6 +31,7 @@ from .validation import (as_matrix, as_points, check_duplicates, check_image_spr
 __all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition",
            "decompose_projection", "normalize_projection", "skew_angle_deg", "left_handed", "refit_dlt",
            "hartley_transforms", "check_origin_depth", "DLTNormalEquations", "dlt_normal_equations",
+           "inverse_conditions",
            "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
 
 MIN_DLT_POINTS = 6
@@ -248,11 +249,24 @@ class DLTNormalEquations:
         return _orient(M, self.world)
 
 
+def inverse_conditions(*equations: DLTNormalEquations) -> list[np.ndarray]:
+    """:meth:`DLTNormalEquations.inverse_conditions` of several sets of equations, from one
+    eigendecomposition of all their matrices (which each then keeps for :meth:`~DLTNormalEquations.solve`)."""
+    lam, vec = np.linalg.eigh(np.concatenate([e.normal for e in equations]))
+    start = 0
+    for e in equations:
+        stop = start + len(e.normal)
+        e.__dict__["_eigen"] = (lam[start:stop], vec[start:stop])  # the cached_property's slot
+        start = stop
+    return [e.inverse_conditions() for e in equations]
+
+
 def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=None) -> DLTNormalEquations:
     """The :class:`DLTNormalEquations` of the world points ``(N, 3)`` and a stack of pixel sets ``(K, N, 2)``.
 
     ``transforms = (Tw, Ti)`` (:func:`hartley_transforms` of a reference set)
-    normalises with those instead of each set's own. The inputs are not checked:
+    normalises with those instead of each set's own; either may be None (the
+    points' own: ``(Tw, None)`` reuses a world transform computed before). The inputs are not checked:
     this serves callers inside the package that checked them at their entry.
     The matrix is assembled by blocks, with no design matrix formed: with
     ``G(w) = sum_i w_i Xh_i Xh_i^T``,
@@ -261,10 +275,9 @@ def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=No
     """
     images = np.asarray(images, dtype=float)
     K, n = images.shape[:2]
-    if transforms is None:
-        Tw, Ti = _similarity(world), _similarity(images)
-    else:
-        Tw, Ti = transforms[0], np.broadcast_to(transforms[1], (K, 3, 3))
+    Tw, Ti = (None, None) if transforms is None else transforms
+    Tw = _similarity(world) if Tw is None else Tw
+    Ti = _similarity(images) if Ti is None else np.broadcast_to(Ti, (K, 3, 3))
     Xh = np.ones((n, 4))
     Xh[:, :3] = world * Tw[0, 0] + Tw[:3, 3]
     im = images * Ti[:, 0, 0, None, None] + Ti[:, None, :2, 2]
@@ -280,16 +293,18 @@ def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=No
     return DLTNormalEquations(N, Tw, Ti, world)
 
 
-def refit_dlt(world: np.ndarray, images: np.ndarray, *, formulation: str = "normalized") -> np.ndarray:
+def refit_dlt(world: np.ndarray, images: np.ndarray, *, formulation: str = "normalized",
+              world_transform: np.ndarray | None = None) -> np.ndarray:
     """The DLT of the same world points for a stack of pixel sets: ``(K, 3, 4)`` from ``images (K, N, 2)``.
 
     For the refits of the paper's method (eq. 8): the world points were
     checked by the fit at the method's entry and the pixels only moved by the
     correction, so nothing is checked again. Both formulations are solved in
     Hartley's normalised coordinates through the 12x12 normal matrices of the
-    stack, in one batch (:func:`dlt_normal_equations`, :meth:`DLTNormalEquations.solve`).
+    stack, in one batch (:func:`dlt_normal_equations`, :meth:`DLTNormalEquations.solve`);
+    ``world_transform`` is the world points' normalising similarity if the caller has it.
     """
-    return dlt_normal_equations(world, images).solve(formulation)
+    return dlt_normal_equations(world, images, transforms=(world_transform, None)).solve(formulation)
 
 
 def _normalized_dlt(world: np.ndarray, image: np.ndarray) -> np.ndarray:

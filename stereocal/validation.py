@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg.lapack
 
 from .errors import DegenerateConfigurationError, InputError
 from .numeric import median_last_axis
@@ -108,8 +109,7 @@ def check_not_coplanar(world: np.ndarray, name: str, *, rel_tol: float = 1e-6) -
     constrain a general 3x4 projection matrix (paper, Section 2: "at least six
     non-coplanar points").
     """
-    centred = world - world.mean(axis=0)
-    s = np.linalg.svd(centred, compute_uv=False)
+    s = _centred_singular_values(world)
     if s[0] == 0 or s[-1] / s[0] < rel_tol:
         flat = 0.0 if s[0] == 0 else s[-1] / s[0]
         raise DegenerateConfigurationError(
@@ -117,6 +117,14 @@ def check_not_coplanar(world: np.ndarray, name: str, *, rel_tol: float = 1e-6) -
             f"sigma_min/sigma_max = {flat:.2e} < {rel_tol:g}); a projection matrix needs "
             "non-coplanar 3-D points"
         )
+
+
+def _centred_singular_values(points: np.ndarray) -> np.ndarray:
+    """Singular values of the points minus their centroid (LAPACK's ``dgesdd``, called directly:
+    at these sizes ``numpy.linalg.svd``'s wrapping costs as much as the work)."""
+    centred = points - np.ones(len(points)) @ points / len(points)
+    _, s, _, info = scipy.linalg.lapack.dgesdd(centred, compute_uv=0)
+    return s if info == 0 else np.linalg.svd(centred, compute_uv=False)
 
 
 def as_rotation(values, name: str = "R") -> np.ndarray:
@@ -158,8 +166,7 @@ def as_image_sizes(image_size, n_cameras: int, name: str = "image_size") -> list
 
 def check_image_spread(image: np.ndarray, name: str, *, rel_tol: float = 1e-9) -> None:
     """Raise if the pixels are all identical or collinear: they cannot determine a camera."""
-    centred = image - image.mean(axis=0)
-    s = np.linalg.svd(centred, compute_uv=False)
+    s = _centred_singular_values(image)
     identical = s[0] <= 1e-12 * max(float(np.abs(image).max()), 1e-300) * np.sqrt(len(image))
     if identical or s[-1] / s[0] < rel_tol:
         what = "all identical" if identical else "collinear"

@@ -271,7 +271,7 @@ def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=No
     The matrix is assembled by blocks, with no design matrix formed: with
     ``G(w) = sum_i w_i Xh_i Xh_i^T``,
     ``N = [[G(1), 0, -G(u)], [0, G(1), -G(v)], [-G(u), -G(v), G(u^2 + v^2)]]``,
-    every ``G`` of the stack from one matrix product.
+    every ``G`` of the stack from one matrix product, and placed by another.
     """
     images = np.asarray(images, dtype=float)
     K, n = images.shape[:2]
@@ -284,13 +284,24 @@ def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=No
     weights = np.ones((K, 4, n))
     weights[:, 1:3] = np.swapaxes(im, 1, 2)
     weights[:, 3] = np.einsum("kni,kni->kn", im, im)
-    G = (weights.reshape(4 * K, n) @ np.einsum("ni,nj->nij", Xh, Xh).reshape(n, 16)).reshape(K, 4, 4, 4)
-    N = np.zeros((K, 12, 12))
-    N[:, 0:4, 0:4] = N[:, 4:8, 4:8] = G[:, 0]
-    N[:, 0:4, 8:12] = N[:, 8:12, 0:4] = -G[:, 1]
-    N[:, 4:8, 8:12] = N[:, 8:12, 4:8] = -G[:, 2]
-    N[:, 8:12, 8:12] = G[:, 3]
-    return DLTNormalEquations(N, Tw, Ti, world)
+    G = (weights.reshape(4 * K, n) @ np.einsum("ni,nj->nij", Xh, Xh).reshape(n, 16)).reshape(K, 64)
+    return DLTNormalEquations((G @ _BLOCKS).reshape(K, 12, 12), Tw, Ti, world)
+
+
+def _block_placement() -> np.ndarray:
+    """The 64 x 144 matrix of zeros and +-1 that places ``G(1), G(u), G(v), G(u^2 + v^2)`` (flattened)
+    into N's blocks (:func:`dlt_normal_equations`): one exact matrix product instead of seven copies."""
+    S = np.zeros((4, 4, 4, 12, 12))
+    for i in range(4):
+        for j in range(4):
+            S[0, i, j, i, j] = S[0, i, j, 4 + i, 4 + j] = 1.0
+            S[1, i, j, i, 8 + j] = S[1, i, j, 8 + i, j] = -1.0
+            S[2, i, j, 4 + i, 8 + j] = S[2, i, j, 8 + i, 4 + j] = -1.0
+            S[3, i, j, 8 + i, 8 + j] = 1.0
+    return S.reshape(64, 144)
+
+
+_BLOCKS = _block_placement()
 
 
 def refit_dlt(world: np.ndarray, images: np.ndarray, *, formulation: str = "normalized",

@@ -214,7 +214,8 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
             sub_system, sub_x, sub_shift = system.take(at), [c[at] for c in x], shift[at]
         else:
             sub_x = new
-    bad = (step > QUADRATIC_STOP * size) | ~(_rayleigh(n4, n9, x, shift) <= 0.01 * 4.0 * det / (3.0 * scale) ** 2)
+    # The residual of the last x is its shift to second order in the last step: no need to recompute it.
+    bad = (step > QUADRATIC_STOP * size) | ~(shift <= 0.01 * 4.0 * det / (3.0 * scale) ** 2)
     if bad.any():
         N = np.empty((int(bad.sum()), 4, 4))
         for k, (i, j) in enumerate(PACKED):

@@ -29,7 +29,7 @@ reproduce: $(STAMP)
 	$(BIN)/python tools/run_notebooks.py notebooks notebooks/solutions
 
 test: $(STAMP)
-	$(BIN)/python -m pytest tests notebooks --nbval -p no:cacheprovider
+	$(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks --nbval -p no:cacheprovider
 
 # The Monte Carlo notebooks with 50 seeds per setting (several minutes). Tables
 # and figures get a _full suffix; the executed notebooks go to build/full_mc/.

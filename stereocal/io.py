@@ -6,9 +6,11 @@ Every loader validates what it reads and reports a bad file with a
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +20,7 @@ from .errors import DataFileError
 from .points import MultiViewPoints
 
 __all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
-           "read_observations_csv", "write_columns_csv", "read_image", "read_csv_rows",
+           "replacing", "read_observations_csv", "write_columns_csv", "read_image", "read_csv_rows",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
@@ -190,7 +192,7 @@ def write_columns_csv(path, columns: dict, *, decimals: int = 6) -> None:
     """Write named columns as CSV: floats with fixed decimals (NaN as an empty field), text as is."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as f:
+    with replacing(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(columns.keys())
         for row in zip(*columns.values()):
@@ -209,8 +211,26 @@ def write_table(table, name: str, *, folder=None, decimals: int = 5) -> Path:
     folder = Path(folder) if folder is not None else study_path("data")
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.csv"
-    table.to_csv(path, index=False, float_format=f"%.{decimals}f", lineterminator="\n")
+    with replacing(path) as tmp:
+        table.to_csv(tmp, index=False, float_format=f"%.{decimals}f", lineterminator="\n")
     return path
+
+
+@contextlib.contextmanager
+def replacing(path):
+    """A temporary path beside ``path`` to write to, which then replaces ``path`` in one step.
+
+    A reader (another notebook, run at the same time by ``make test``) sees the
+    old file or the new one, never half of one. The temporary name keeps the
+    suffix, so that writers that choose the format by it (matplotlib) still can.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _round_floats(obj, digits: int):
@@ -231,7 +251,8 @@ def write_json(path, obj, *, digits: int = 12) -> None:
     """Write JSON with floats rounded to ``digits`` significant digits (stable across BLAS)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_round_floats(obj, digits), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    with replacing(path) as tmp:
+        tmp.write_text(json.dumps(_round_floats(obj, digits), indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
 def read_json(path) -> dict:

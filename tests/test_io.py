@@ -1,4 +1,5 @@
 import numpy as np
+import pandas as pd
 import pytest
 
 from stereocal.errors import DataFileError, StereocalError
@@ -89,3 +90,16 @@ def test_an_outlier_is_not_taken_for_duplicates():
     pts = np.column_stack([np.arange(20.0), np.arange(20.0) ** 2, np.ones(20)])
     pts[3, 0] = 1e300
     check_duplicates(pts, "world")  # no error: the other points are distinct
+
+
+def test_replacing_writes_whole_files_or_nothing(tmp_path):
+    from stereocal.io import replacing, write_table
+    path = tmp_path / "t.csv"
+    path.write_text("old\n")
+    with pytest.raises(RuntimeError):
+        with replacing(path) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("the writer fails")
+    assert path.read_text() == "old\n" and list(tmp_path.iterdir()) == [path]  # old file kept, no temporary left
+    write_table(pd.DataFrame({"a": [1.0]}), "t", folder=tmp_path)
+    assert path.read_text() == "a\n1.00000\n" and list(tmp_path.iterdir()) == [path]

@@ -1,10 +1,18 @@
-"""Execute the study's notebooks in order, in place, in fresh kernels.
+"""Execute the study's notebooks, in place, in fresh kernels, several at a time.
 
-Usage: python tools/run_notebooks.py [--output-dir DIR] [FOLDER_OR_NOTEBOOK ...]
+Usage: python tools/run_notebooks.py [--output-dir DIR] [--jobs N] [FOLDER_OR_NOTEBOOK ...]
 
 With --output-dir the executed notebooks are written there instead of in
 place (the full Monte Carlo run uses it, so that it never rewrites the
 committed notebooks).
+
+``--jobs`` notebooks run at once (default: the number of CPUs, at most 2). The
+order still holds where it matters: a notebook that reads a table another one
+writes (``study_path("data", "10_...")``) starts after that notebook has
+finished, and a notebook whose metadata says ``"stereocal": {"run_alone": true}``
+(the timings of notebook 08) runs with nothing else beside it, so that its
+measurements are not those of a shared machine. A notebook's results do not
+depend on what runs beside it.
 
 Timing metadata is not recorded, so a rerun changes a notebook only where an
 output changed. Prints each notebook's wall time and the total.
@@ -12,12 +20,18 @@ output changed. Prints each notebook's wall time and the total.
 
 from __future__ import annotations
 
+import os
+import re
 import sys
 import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 
 import nbformat
 from nbclient import NotebookClient
+
+#: A table of the study read by a notebook: ``study_path("data", "10_held_out.csv")`` reads notebook 10's.
+_READS = re.compile(r"""study_path\(\s*["']data["']\s*,\s*["'](\d\d)_""")
 
 
 def notebooks(args: list[str]) -> list[Path]:
@@ -28,20 +42,62 @@ def notebooks(args: list[str]) -> list[Path]:
     return paths
 
 
-def main(argv: list[str]) -> int:
-    out_dir = None
-    if argv[:1] == ["--output-dir"]:
-        out_dir, argv = Path(argv[1]), argv[2:]
-        out_dir.mkdir(parents=True, exist_ok=True)
-    total = time.perf_counter()
-    for path in notebooks(argv):
-        start = time.perf_counter()
+def _plan(paths: list[Path]) -> dict:
+    """Per notebook: the notebooks (among ``paths``) it must wait for, and whether it runs alone."""
+    plan = {}
+    for path in paths:
         nb = nbformat.read(path, as_version=4)
-        client = NotebookClient(nb, timeout=600, kernel_name="python3", record_timing=False,
-                                resources={"metadata": {"path": str(path.parent)}})
-        client.execute()
-        nbformat.write(nb, out_dir / path.name if out_dir else path)
-        print(f"{path}: executed in {time.perf_counter() - start:.1f} s", flush=True)
+        code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+        prefixes = set(_READS.findall(code))
+        after = {p for p in paths if p != path and p.name[:2] in prefixes}
+        alone = bool(nb.metadata.get("stereocal", {}).get("run_alone", False))
+        plan[path] = (nb, after, alone)
+    return plan
+
+
+def _execute(path: Path, nb, out_dir: Path | None) -> float:
+    start = time.perf_counter()
+    client = NotebookClient(nb, timeout=600, kernel_name="python3", record_timing=False,
+                            resources={"metadata": {"path": str(path.parent)}})
+    client.execute()
+    nbformat.write(nb, out_dir / path.name if out_dir else path)
+    return time.perf_counter() - start
+
+
+def run(paths: list[Path], jobs: int, out_dir: Path | None) -> None:
+    """Execute ``paths`` with at most ``jobs`` at once, in their order where :func:`_plan` says so."""
+    plan = _plan(paths)
+    waiting, done, running = list(paths), set(), {}
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        while waiting or running:
+            alone_running = any(plan[p][2] for p in running.values())
+            for path in list(waiting):
+                nb, after, alone = plan[path]
+                if len(running) >= jobs or alone_running or (alone and running) or not after <= done:
+                    continue
+                waiting.remove(path)
+                running[pool.submit(_execute, path, nb, out_dir)] = path
+                alone_running = alone
+            if not running:  # what is left waits for notebooks that are not in this run
+                raise SystemExit(f"run_notebooks: {waiting[0]} reads the tables of a notebook that is not run")
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                path = running.pop(future)
+                print(f"{path}: executed in {future.result():.1f} s", flush=True)
+                done.add(path)
+
+
+def main(argv: list[str]) -> int:
+    out_dir, jobs = None, min(os.cpu_count() or 1, 2)
+    while argv[:1] in (["--output-dir"], ["--jobs"]):
+        if argv[0] == "--output-dir":
+            out_dir = Path(argv[1])
+            out_dir.mkdir(parents=True, exist_ok=True)
+        else:
+            jobs = int(argv[1])
+        argv = argv[2:]
+    total = time.perf_counter()
+    run(notebooks(argv), max(1, jobs), out_dir)
     print(f"all notebooks: {time.perf_counter() - total:.1f} s")
     return 0
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import matplotlib as mpl
 
-from ..io import study_path
+from ..io import replacing, study_path
 
 __all__ = ["METHOD_COLORS", "METHOD_MARKERS", "METHOD_LABELS", "use_study_style", "save_figure"]
 
@@ -47,6 +47,7 @@ def save_figure(fig, name: str, folder=None, *, formats=("png", "svg")) -> list[
     meta = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
     for ext in formats:
         path = folder / f"{name}.{ext}"
-        fig.savefig(path, metadata=meta[ext], bbox_inches="tight")
+        with replacing(path) as tmp:  # never a half-written figure for a reader
+            fig.savefig(tmp, metadata=meta[ext], bbox_inches="tight")
         paths.append(path)
     return paths

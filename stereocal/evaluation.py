@@ -50,25 +50,30 @@ def error_statistics(estimated, truth) -> dict:
     gives arrays over the batch; a row is then left out if it has NaN in any
     set of the batch.
     """
-    e = np.asarray(estimated, dtype=float) - np.asarray(truth, dtype=float)
+    e = np.asarray(estimated, dtype=float)
+    if not (np.ndim(truth) == 0 and truth == 0):  # (the sweep passes its errors with truth 0)
+        e = e - np.asarray(truth, dtype=float)
     if not np.isfinite(e).all():
         finite = np.isfinite(e).all(axis=tuple(range(e.ndim - 2)) + (e.ndim - 1,))
         e = e[..., finite, :]
     axes = "XYZ" if e.shape[-1] == 3 else "uv"
     n = e.shape[-2]
-    by_axis = np.ascontiguousarray(np.moveaxis(e, -1, -2))  # (..., dim, N): reductions along contiguous rows
+    # (..., dim, N): reductions along contiguous rows (no copy if e is a view of that layout)
+    by_axis = np.ascontiguousarray(np.moveaxis(e, -1, -2))
     mean = by_axis.mean(axis=-1)
-    dev = by_axis - mean[..., None]
-    var = np.einsum("...i,...i->...", dev, dev) / n
     mean_square = np.einsum("...i,...i->...", by_axis, by_axis) / n
+    d2 = np.einsum("...ij,...ij->...j", by_axis, by_axis)
+    scratch = np.abs(by_axis)
+    mean_abs = scratch.sum(axis=(-2, -1)) / (n * e.shape[-1])
+    dev = np.subtract(by_axis, mean[..., None], out=scratch)
+    var = np.einsum("...i,...i->...", dev, dev) / n
     out = {}
     for j, a in enumerate(axes):
         out[f"mean_{a}"], out[f"var_{a}"] = mean[..., j], var[..., j]
         out[f"rms_{a}"] = np.sqrt(mean_square[..., j])
-    d2 = np.einsum("...ij,...ij->...j", by_axis, by_axis)
     d = np.sqrt(d2)
     out.update(mean_dist=d.mean(axis=-1), median_dist=median_last_axis(d), rms_dist=np.sqrt(d2.mean(axis=-1)),
-               max_dist=d.max(axis=-1), mean_abs=np.abs(by_axis).sum(axis=(-2, -1)) / (n * e.shape[-1]))
+               max_dist=d.max(axis=-1), mean_abs=mean_abs)
     return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in out.items()}
 
 

@@ -173,7 +173,9 @@ def _combination_errors(families, points, orders, *, calibration: bool = False) 
     combos = [sum(pqs, ()) for pqs in itertools.product(*(pairs for pairs, _ in per_camera))]
     ok = seen.sum(axis=0) >= 2
     every = bool(ok.all())
-    errors = np.empty((len(combos), len(points), 3)) if every else np.full((len(combos), len(points), 3), np.nan)
+    # Coordinates planar, (combination, axis, point), as the solve returns them and the statistics
+    # reduce them; returned as the (combination, point, axis) view.
+    errors = np.empty((len(combos), 3, len(points))) if every else np.full((len(combos), 3, len(points)), np.nan)
     ok = np.flatnonzero(ok)
     step = max(1, _COMBINED_POINTS // len(combos))  # a few million combined terms at a time
     for start in range(0, len(ok), step):
@@ -191,8 +193,9 @@ def _combination_errors(families, points, orders, *, calibration: bool = False) 
             part = first[:, b:b + block]
             total = np.add(part[:, :, None], rest[:, None], out=np.empty((10, part.shape[1]) + rest.shape[1:]))
             rows = slice(b * rest.shape[1], (b + part.shape[1]) * rest.shape[1])
-            errors[rows, idx] = solve_normal_terms(total.reshape(10, -1, rest.shape[2])) - points.world[idx]
-    return combos, errors
+            X = solve_normal_terms(total.reshape(10, -1, rest.shape[2]), planar=True)
+            errors[rows, :, idx] = X.transpose(1, 0, 2) - points.world[idx].T
+    return combos, errors.transpose(0, 2, 1)
 
 
 #: Points times combinations solved together by :func:`_combination_errors`.

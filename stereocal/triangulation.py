@@ -123,8 +123,9 @@ def _rayleigh(n4, n9, x, shift) -> np.ndarray:
     return (n4[0] * x0 + n4[1] * x1 + n4[2] * x2 + shift * norm2 + n9) / (1.0 + norm2)
 
 
-def solve_normal_terms(n, *, method: str = "homogeneous") -> np.ndarray:
-    """Least-squares points ``(..., 3)`` from packed normal matrices ``(10, ...)``.
+def solve_normal_terms(n, *, method: str = "homogeneous", planar: bool = False) -> np.ndarray:
+    """Least-squares points ``(..., 3)`` from packed normal matrices ``(10, ...)``
+    (``planar=True``: ``(3, ...)``, each coordinate contiguous, as the solve computes them).
 
     ``"inhomogeneous"`` fixes the fourth coordinate to 1 and solves the 3x3
     system ``N3 X = -n4``, as the paper words eq. (9). ``"homogeneous"`` takes
@@ -148,16 +149,19 @@ def solve_normal_terms(n, *, method: str = "homogeneous") -> np.ndarray:
     flat = np.ascontiguousarray(n.reshape(10, -1))  # each entry's row contiguous, in every chunk too
     # In chunks that stay in the processor's cache: the solve is a few dozen
     # element-wise products, bound by memory traffic on large batches.
-    X = np.concatenate([_solve_chunk(flat[:, k:k + CHUNK], method)
-                        for k in range(0, flat.shape[1], CHUNK)], axis=0) if flat.shape[1] else np.empty((0, 3))
-    return X.reshape(n.shape[1:] + (3,))
+    X = np.empty((3, flat.shape[1]))
+    for k in range(0, flat.shape[1], CHUNK):
+        _solve_chunk(flat[:, k:k + CHUNK], method, X[:, k:k + CHUNK])
+    X = X.reshape((3,) + n.shape[1:])
+    return X if planar else np.ascontiguousarray(np.moveaxis(X, 0, -1))
 
 
 #: Points solved together by :func:`solve_normal_terms` (a few hundred kB of work arrays).
 CHUNK = 8192
 
 
-def _solve_chunk(n: np.ndarray, method: str) -> np.ndarray:
+def _solve_chunk(n: np.ndarray, method: str, out: np.ndarray) -> None:
+    """Solve one chunk of packed matrices ``(10, c)`` into ``out`` ``(3, c)``."""
     system = _Shifted3(n)
     with np.errstate(divide="ignore", invalid="ignore"):  # a singular block is refused just below
         x, det = system.solve()
@@ -168,10 +172,10 @@ def _solve_chunk(n: np.ndarray, method: str) -> np.ndarray:
             "baseline); it cannot be triangulated")
     if method == "homogeneous":
         x = _homogeneous(n, system, x, det, scale)
-    X = np.stack(x, axis=-1)
-    if not np.isfinite(X).all():
+    for c in range(3):
+        out[c] = x[c]
+    if not np.isfinite(out).all():
         raise DegenerateConfigurationError("pixels: a point triangulates to infinity (parallel rays)")
-    return X
 
 
 def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):

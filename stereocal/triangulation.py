@@ -82,46 +82,45 @@ class _Shifted3:
     ``det(N3 - lambda I) = det(N3) - lambda m + lambda^2 tr(N3) - lambda^3``
     (``m`` the sum of the principal 2x2 minors). With ``p = adj(N3) n4`` and
     ``q = tr(N3) n4 - N3 n4`` computed once, a shifted solve is
-    ``x = -(p - lambda (q - lambda n4)) / det(N3 - lambda I)``: a few vectorised
-    products on ``(3, c)`` arrays (one per coordinate), no per-matrix LAPACK call.
+    ``x = -(p - lambda (q - lambda n4)) / det(N3 - lambda I)``: a dozen
+    vectorised products, no per-matrix LAPACK call.
     """
 
     def __init__(self, n):
-        n00, n01, n02, _, n11, n12, _, n22, _, _ = n
-        self.rhs = n[_N4]  # n4, (3, c)
+        n00, n01, n02, r0, n11, n12, r1, n22, r2, _ = n
+        self.rhs = (r0, r1, r2)
         A, D, F = n11 * n22 - n12 * n12, n00 * n22 - n02 * n02, n00 * n11 - n01 * n01
         B, C, E = n02 * n12 - n01 * n22, n01 * n12 - n02 * n11, n01 * n02 - n00 * n12
         self.det = n00 * A + n01 * B + n02 * C
         self.minors, self.trace = A + D + F, n00 + n11 + n22
-        adjugate = np.stack([A, B, C, B, D, E, C, E, F]).reshape(3, 3, -1)
-        self.p = np.einsum("ijc,jc->ic", adjugate, self.rhs)
-        self.q = self.trace * self.rhs - np.einsum("ijc,jc->ic", n[_N3].reshape(3, 3, -1), self.rhs)
+        self.p = (A * r0 + B * r1 + C * r2, B * r0 + D * r1 + E * r2, C * r0 + E * r1 + F * r2)
+        self.q = ((n11 + n22) * r0 - n01 * r1 - n02 * r2, (n00 + n22) * r1 - n01 * r0 - n12 * r2,
+                  (n00 + n11) * r2 - n02 * r0 - n12 * r1)
 
     def solve(self, shift=None):
-        """``(x, det)``, ``x`` of shape ``(3, c)``; ``shift`` None is the unshifted solve."""
+        """``(x, det)``; ``shift`` None is the unshifted solve."""
         if shift is None:
-            return self.p * (-1.0 / self.det), self.det
+            inv = -1.0 / self.det
+            return tuple(p * inv for p in self.p), self.det
         det = ((self.trace - shift) * shift - self.minors) * shift + self.det
-        return (self.p - shift * (self.q - shift * self.rhs)) * (-1.0 / det), det
+        inv = -1.0 / det
+        return tuple((p - shift * (q - shift * r)) * inv for p, q, r in zip(self.p, self.q, self.rhs)), det
 
     def take(self, index) -> "_Shifted3":
         """The same systems for the points ``index`` only."""
         out = object.__new__(_Shifted3)
         out.det, out.minors, out.trace = self.det[index], self.minors[index], self.trace[index]
-        out.p, out.q, out.rhs = self.p[:, index], self.q[:, index], self.rhs[:, index]
+        out.p, out.q, out.rhs = (tuple(c[index] for c in v) for v in (self.p, self.q, self.rhs))
         return out
 
 
-#: Rows of the packed matrices (:data:`PACKED`) holding n4 = N[:3, 3], and N3 = N[:3, :3] row by row.
-_N4, _N3 = [3, 6, 8], [0, 1, 2, 1, 4, 5, 2, 5, 7]
-
-
 def _rayleigh(n4, n9, x, shift) -> np.ndarray:
-    """``Xh^T N Xh / |Xh|^2`` for ``Xh = (x, 1)``, the point's squared residual, where ``x`` (3, c)
-    solves ``(N3 - shift I) x = -n4``: then ``x^T N3 x = shift |x|^2 - n4 . x``, and the quadratic
-    form needs no product with N3 (``n4``: the entries ``N[:3, 3]``, ``n9 = N[3, 3]``)."""
-    norm2 = np.einsum("ic,ic->c", x, x)
-    return (np.einsum("ic,ic->c", n4, x) + shift * norm2 + n9) / (1.0 + norm2)
+    """``Xh^T N Xh / |Xh|^2`` for ``Xh = (x, 1)``, the point's squared residual, where ``x`` solves
+    ``(N3 - shift I) x = -n4``: then ``x^T N3 x = shift |x|^2 - n4 . x``, and the quadratic form
+    needs no product with N3 (``n4``: the entries ``N[:3, 3]``, ``n9 = N[3, 3]``)."""
+    x0, x1, x2 = x
+    norm2 = x0 * x0 + x1 * x1 + x2 * x2
+    return (n4[0] * x0 + n4[1] * x1 + n4[2] * x2 + shift * norm2 + n9) / (1.0 + norm2)
 
 
 def solve_normal_terms(n, *, method: str = "homogeneous", planar: bool = False) -> np.ndarray:
@@ -157,9 +156,8 @@ def solve_normal_terms(n, *, method: str = "homogeneous", planar: bool = False) 
     return X if planar else np.ascontiguousarray(np.moveaxis(X, 0, -1))
 
 
-#: Points solved together by :func:`solve_normal_terms`: its few dozen work arrays of 32 kB each stay
-#: in the processor's second-level cache (measured on the 81-combination sweep: 8192 was 8 % slower).
-CHUNK = 4096
+#: Points solved together by :func:`solve_normal_terms` (a few hundred kB of work arrays).
+CHUNK = 8192
 
 
 def _solve_chunk(n: np.ndarray, method: str, out: np.ndarray) -> None:
@@ -174,7 +172,8 @@ def _solve_chunk(n: np.ndarray, method: str, out: np.ndarray) -> None:
             "baseline); it cannot be triangulated")
     if method == "homogeneous":
         x = _homogeneous(n, system, x, det, scale)
-    out[:] = x
+    for c in range(3):
+        out[c] = x[c]
     if not np.isfinite(out).all():
         raise DegenerateConfigurationError("pixels: a point triangulates to infinity (parallel rays)")
 
@@ -184,25 +183,29 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
 
     Each point iterates until its own step is below ``QUADRATIC_STOP`` of the
     chunk's scale (its largest coordinate); once most have stopped, the others
-    go on alone. Its fixed point is the smallest eigenvalue's eigenvector when that
+    go on alone. Its fixed
+    point is the smallest eigenvalue's eigenvector when that
     eigenvalue is well below the next one, which interlacing bounds from below
     by the smallest eigenvalue of N3, itself at least ``4 det(N3) / trace(N3)^2``.
     Points for which the converged residual is not far below that bound, or
     that did not converge (rays that do not meet: grossly wrong pixels), are
     solved exactly, by an eigendecomposition of their 4x4 matrices.
     """
-    size = float(np.abs(x).max())  # the scale of the chunk's points, for the stopping test
-    n9 = n[9]
+    size = max(float(np.abs(c).max()) for c in x)  # the scale of the chunk's points, for the stopping test
+    n4, n9 = (n[3], n[6], n[8]), n[9]
     at = None  # the points still iterating (None: all of them)
-    sub_n9, sub_system, sub_x, sub_shift = n9, system, x, 0.0
+    sub_n4, sub_n9, sub_system, sub_x, sub_shift = n4, n9, system, x, 0.0
     for _ in range(MAX_ITERATIONS):
-        sub_shift = _rayleigh(sub_system.rhs, sub_n9, sub_x, sub_shift)
+        sub_shift = _rayleigh(sub_n4, sub_n9, sub_x, sub_shift)
         new, _ = sub_system.solve(sub_shift)
-        sub_step = np.abs(new - sub_x).max(axis=0)
+        sub_step = np.maximum(np.maximum(np.abs(new[0] - sub_x[0]), np.abs(new[1] - sub_x[1])),
+                              np.abs(new[2] - sub_x[2]))
         if at is None:
-            x, shift, step = new, sub_shift, sub_step
+            x, shift, step = list(new), sub_shift, sub_step
         else:
-            x[:, at], shift[at], step[at] = new, sub_shift, sub_step
+            for c in range(3):
+                x[c][at] = new[c]
+            shift[at], step[at] = sub_shift, sub_step
         # convergence is quadratic: after a step of 1e-7 the error is far below 1e-12
         going = sub_step > QUADRATIC_STOP * size
         n_going = int(np.count_nonzero(going))
@@ -211,7 +214,8 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
         if 2 * n_going <= len(going):  # most have converged: iterate on the others only
             keep = np.flatnonzero(going)
             at = keep if at is None else at[keep]
-            sub_n9, sub_system, sub_x, sub_shift = n9[at], system.take(at), x[:, at], shift[at]
+            sub_n4, sub_n9 = tuple(c[at] for c in n4), n9[at]
+            sub_system, sub_x, sub_shift = system.take(at), [c[at] for c in x], shift[at]
         else:
             sub_x = new
     # The residual of the last x is its shift to second order in the last step: no need to recompute it.
@@ -221,8 +225,9 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
         for k, (i, j) in enumerate(PACKED):
             N[:, i, j] = N[:, j, i] = n[k][bad]
         v = np.linalg.eigh(N)[1][:, :, 0]
-        x = np.where(bad, 0.0, x)
-        x[:, bad] = (v[:, :3] / v[:, 3:]).T
+        x = tuple(np.where(bad, 0.0, c) for c in x)
+        for c in range(3):
+            x[c][bad] = v[:, c] / v[:, 3]
     return x
 
 

@@ -62,14 +62,15 @@ def camera_normal_terms(M, pixels) -> np.ndarray:
         M = np.where((np.linalg.det(M[:, :, :3]) < 0)[:, None, None], -M, M)
     uv = np.asarray(pixels, dtype=float)
     seen = ~np.isnan(uv[..., 0])
-    u, v = np.where(seen, uv[..., 0], 0.0), np.where(seen, uv[..., 1], 0.0)
+    every = bool(seen.all())
+    u, v = (uv[..., 0], uv[..., 1]) if every else (np.where(seen, uv[..., 0], 0.0), np.where(seen, uv[..., 1], 0.0))
     m = M[..., None, :, :] if M.ndim == 3 else M  # broadcast over the points
     a = [u * m[..., 2, k] - m[..., 0, k] for k in range(4)]
     b = [v * m[..., 2, k] - m[..., 1, k] for k in range(4)]
     terms = np.empty((len(PACKED),) + u.shape)
     for k, (i, j) in enumerate(PACKED):
         np.add(a[i] * a[j], b[i] * b[j], out=terms[k])
-    if not seen.all():
+    if not every:
         terms[:, ~seen] = 0.0
     return terms
 
@@ -195,9 +196,12 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
     n4, n9 = (n[3], n[6], n[8]), n[9]
     at = None  # the points still iterating (None: all of them)
     sub_n4, sub_n9, sub_system, sub_x, sub_shift = n4, n9, system, x, 0.0
-    for _ in range(MAX_ITERATIONS):
+    for iteration in range(MAX_ITERATIONS):
         sub_shift = _rayleigh(sub_n4, sub_n9, sub_x, sub_shift)
         new, _ = sub_system.solve(sub_shift)
+        if iteration == 0:  # the first step is the inhomogeneous solution's error: nothing has converged yet
+            sub_x = new
+            continue
         sub_step = np.maximum(np.maximum(np.abs(new[0] - sub_x[0]), np.abs(new[1] - sub_x[1])),
                               np.abs(new[2] - sub_x[2]))
         if at is None:

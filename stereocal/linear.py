@@ -31,8 +31,7 @@ from .validation import (as_matrix, as_points, check_duplicates, check_image_spr
 __all__ = ["fit_dlt", "dlt_design_matrix", "dlt_conditioning", "dlt_condition_numbers", "Decomposition",
            "decompose_projection", "normalize_projection", "skew_angle_deg", "left_handed", "refit_dlt",
            "hartley_transforms", "check_origin_depth", "DLTNormalEquations", "dlt_normal_equations",
-           "inverse_conditions",
-           "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
+           "inverse_conditions", "MIN_DLT_POINTS", "DLT_FORMULATIONS"]
 
 MIN_DLT_POINTS = 6
 #: ``"normalized"``: Hartley's normalised homogeneous DLT; ``"m34"``: the paper's eq. (5) with ``m34 = 1``.

@@ -158,3 +158,45 @@ def test_pixels_that_do_not_spread_are_refused(pinhole_data, make, match):
     d = pinhole_data.calibration
     with pytest.raises(DegenerateConfigurationError, match=match):
         fit_dlt(d.world[::25], make(d.left[::25]))
+
+
+def test_normal_equations_are_those_of_the_normalised_design_matrix(default_data):
+    from stereocal.linear import dlt_design_matrix, dlt_normal_equations, hartley_transforms
+    cal = default_data.calibration
+    world, uv = cal.world, cal.left
+    eq = dlt_normal_equations(world, uv[None])
+    Tw, Ti = hartley_transforms(world, uv)
+    A = dlt_design_matrix(world @ Tw[:3, :3].T + Tw[:3, 3], uv @ Ti[:2, :2].T + Ti[:2, 2])
+    assert np.abs(eq.normal[0] - A.T @ A).max() <= 1e-12 * np.abs(A.T @ A).max()
+
+
+@pytest.mark.parametrize("formulation", ["m34", "normalized"])
+def test_normal_equations_solve_as_the_dlt_does(default_data, formulation):
+    from stereocal.linear import dlt_normal_equations
+    cal = default_data.calibration
+    world = cal.world
+    stack = np.stack([cal.left, cal.right, cal.left + 0.3 * np.sin(cal.left / 50.0)])
+    Ms = dlt_normal_equations(world, stack).solve(formulation)  # three pixel sets in one batch
+    for M, uv in zip(Ms, stack):
+        assert same_up_to_scale(M, fit_dlt(world, uv, formulation=formulation)) < 1e-9
+        depth = world @ M[2, :3] + M[2, 3]
+        assert (depth > 0).all()  # signed to put the points in front
+    if formulation == "m34":
+        assert np.allclose(Ms[:, 2, 3], 1.0, rtol=1e-12)
+
+
+def test_inverse_conditions_are_the_singular_value_ratios(default_data):
+    from stereocal.linear import dlt_conditioning, dlt_normal_equations, hartley_transforms, inverse_conditions
+    cal = default_data.calibration
+    world, uv = cal.world, cal.left
+    sub = np.argsort(np.linalg.norm(uv - uv.mean(axis=0), axis=1))[:25]  # a central patch
+    rig = hartley_transforms(world, uv)
+    own = dlt_normal_equations(world[sub], uv[sub][None])
+    at_rig = dlt_normal_equations(world[sub], uv[sub][None], transforms=rig)
+    r_own, r_rig = inverse_conditions(own, at_rig)  # one eigendecomposition for both
+    assert r_own[0] == pytest.approx(dlt_conditioning(world[sub], uv[sub]), rel=1e-8)
+    assert r_rig[0] == pytest.approx(dlt_conditioning(world[sub], uv[sub], normalize_like=rig), rel=1e-8)
+    assert r_rig[0] < r_own[0]  # a patch is worse conditioned at the rig's scale
+    fresh = dlt_normal_equations(world[sub], uv[sub][None])
+    assert np.allclose(fresh.inverse_conditions(), own.inverse_conditions(), rtol=1e-10, atol=0)
+    assert same_up_to_scale(own.solve("normalized")[0], fresh.solve("normalized")[0]) < 1e-12

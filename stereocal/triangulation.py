@@ -184,8 +184,7 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
 
     Each point iterates until its own step is below ``QUADRATIC_STOP`` of the
     chunk's scale (its largest coordinate); once most have stopped, the others
-    go on alone. Its fixed
-    point is the smallest eigenvalue's eigenvector when that
+    go on alone. Its fixed point is the smallest eigenvalue's eigenvector when that
     eigenvalue is well below the next one, which interlacing bounds from below
     by the smallest eigenvalue of N3, itself at least ``4 det(N3) / trace(N3)^2``.
     Points for which the converged residual is not far below that bound, or
@@ -199,7 +198,7 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
     for iteration in range(MAX_ITERATIONS):
         sub_shift = _rayleigh(sub_n4, sub_n9, sub_x, sub_shift)
         new, _ = sub_system.solve(sub_shift)
-        if iteration == 0:  # the first step is the inhomogeneous solution's error: nothing has converged yet
+        if iteration == 0:  # the first step is the inhomogeneous start's error, not tested (at worst one more step)
             sub_x = new
             continue
         sub_step = np.maximum(np.maximum(np.abs(new[0] - sub_x[0]), np.abs(new[1] - sub_x[1])),

@@ -5,7 +5,7 @@ from stereocal.correction import PaperCamera, PaperOptions, central_points, effe
 from stereocal.polynomial import (Scaling, design_condition, design_matrix, fit_axis_polynomial, monomial_exponents,
                                   n_terms)
 from stereocal.errors import IllConditionedError, InputError
-from stereocal.linear import dlt_conditioning, fit_dlt, hartley_transforms, normalize_projection
+from stereocal.linear import dlt_conditioning, dlt_design_matrix, fit_dlt, hartley_transforms, normalize_projection
 from stereocal.camera import project
 from stereocal.methods import fit_method
 from stereocal.scene import Scenario, generate
@@ -194,3 +194,49 @@ def test_outside_flags_pixels_beyond_the_calibrated_region(default_data):
     assert cam.outside(just_out[None]).all() and not cam.outside(just_out[None], margin=10.0).any()
     again = PaperCamera.from_dict(cam.to_dict())
     assert np.array_equal(again.outside(probes), cam.outside(probes))
+
+
+@pytest.mark.parametrize("dlt", ["m34", "normalized"])
+@pytest.mark.parametrize("orders", [(3, 2), (4, 4), (2, 3)])
+def test_paper_camera_equals_the_steps_done_one_by_one(default_data, dlt, orders):
+    """The shared-work pipeline (normal equations, one QR, kept corrections) returns what the
+    paper's steps return done independently, with the plain DLT and numpy's least squares, to 1e-9."""
+    d = default_data
+    world, uv, size = d.calibration.world, d.calibration.left, d.scenario.image_size
+    cam = fit_paper_camera(world, uv, image_size=size, orders=orders, options=PaperOptions(dlt=dlt))
+    central = central_points(uv, 21, np.array(size) / 2.0, world)
+    assert np.array_equal(cam.central, central)
+    dlt_fit = fit_dlt if dlt == "normalized" else _m34_by_elimination
+    M0 = dlt_fit(world[central], uv[central], formulation=dlt)  # step 1
+    error = project(M0, world) - uv  # eq. (6)
+    sc = Scaling.make("image", size, uv)
+    coefs = [np.linalg.lstsq(design_matrix(uv, p, "tensor", sc), error[:, k], rcond=None)[0]
+             for k, p in enumerate(orders)]  # eq. (7)
+    corrected = uv + np.column_stack([design_matrix(uv, p, "tensor", sc) @ c for p, c in zip(orders, coefs)])
+    M = dlt_fit(world, corrected, formulation=dlt)  # eq. (8)
+    for got, want in ((cam.M_initial, M0), (cam.M, M)):
+        assert np.abs(normalize_projection(got) - normalize_projection(want)).max() / np.abs(want).max() < 1e-9
+    for got, want in zip((cam.error_model.du.coef, cam.error_model.dv.coef), coefs):
+        assert np.abs(got - want).max() <= 1e-9 * np.abs(want).max()
+
+
+def _m34_by_elimination(world, image, formulation="m34"):
+    """Eq. (5) with m34 = 1, by numpy's least squares in Hartley's coordinates, m34 eliminated.
+
+    The same problem as ``fit_dlt(formulation="m34")``, whose least squares in raw
+    millimetres and pixels is only accurate to its condition number times eps
+    (about 1e-8 here); normalised, every residual is scaled by the same factor
+    and the constraint m34 = 1 becomes ``c . m = 1``."""
+    Tw, Ti = hartley_transforms(world, image)
+    A = dlt_design_matrix(world @ Tw[:3, :3].T + Tw[:3, 3], image @ Ti[:2, :2].T + Ti[:2, 2])
+    c = np.zeros(12)
+    c[8:12] = Tw[:, 3]
+    j = int(np.argmax(np.abs(c)))
+    rest = np.arange(12) != j
+    B = A[:, rest] - np.outer(A[:, j], c[rest]) / c[j]  # m_j = (1 - c_rest . m_rest) / c_j
+    m_rest = np.linalg.lstsq(B, -A[:, j] / c[j], rcond=None)[0]
+    m = np.empty(12)
+    m[rest], m[j] = m_rest, (1.0 - c[rest] @ m_rest) / c[j]
+    M = np.linalg.inv(Ti) @ m.reshape(3, 4) @ Tw
+    assert M[2, 3] == pytest.approx(1.0, rel=1e-12)
+    return M

@@ -22,6 +22,7 @@ from functools import cached_property
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
 from .numeric import median_last_axis
@@ -212,7 +213,7 @@ class DLTNormalEquations:
 
     @cached_property
     def _eigen(self):
-        return np.linalg.eigh(self.normal)  # once per object: the conditioning and the normalised fit share it
+        return _eigh(self.normal)  # once per object: the conditioning and the normalised fit share it
 
     def inverse_conditions(self) -> np.ndarray:
         """``sigma_11 / sigma_1`` of each set's normalised system, as :func:`dlt_conditioning`, shape (K,).
@@ -240,7 +241,7 @@ class DLTNormalEquations:
         else:
             c = np.zeros(12)
             c[8:12] = self.Tw[:, 3]  # m34 of the caller's M is m3 of the normalised one times Tw's last column
-            y = np.linalg.solve(self.normal, np.broadcast_to(c, (K, 12))[..., None])[..., 0]
+            y = _solve(self.normal, c)
             m = y / (y @ c)[:, None]
         M = _similarity_inverse(self.Ti) @ m.reshape(K, 3, 4) @ self.Tw
         if formulation == "normalized":
@@ -248,10 +249,31 @@ class DLTNormalEquations:
         return _orient(M, self.world)
 
 
+def _eigh(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.linalg.eigh`` of a short stack of 12x12 matrices by LAPACK's ``dsyevd`` (the same routine)."""
+    lam, vec = np.empty(N.shape[:2]), np.empty(N.shape)
+    for k, matrix in enumerate(N):
+        lam[k], vec[k], info = scipy.linalg.lapack.dsyevd(matrix, lower=1)
+        if info:
+            raise np.linalg.LinAlgError("Eigenvalues did not converge")
+    return lam, vec
+
+
+def _solve(N: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve`` of a short stack of matrices for one right-hand side, by LAPACK's
+    ``dgesv`` (the same routine), raising as numpy does on a singular matrix."""
+    out = np.empty(N.shape[:2])
+    for k, matrix in enumerate(N):
+        _, _, out[k], info = scipy.linalg.lapack.dgesv(matrix, b)
+        if info:
+            raise np.linalg.LinAlgError("Singular matrix")
+    return out
+
+
 def inverse_conditions(*equations: DLTNormalEquations) -> list[np.ndarray]:
     """:meth:`DLTNormalEquations.inverse_conditions` of several sets of equations, from one
     eigendecomposition of all their matrices (which each then keeps for :meth:`~DLTNormalEquations.solve`)."""
-    lam, vec = np.linalg.eigh(np.concatenate([e.normal for e in equations]))
+    lam, vec = _eigh(np.concatenate([e.normal for e in equations]))
     start = 0
     for e in equations:
         stop = start + len(e.normal)

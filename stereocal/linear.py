@@ -22,10 +22,9 @@ from functools import cached_property
 
 import numpy as np
 import scipy.linalg
-import scipy.linalg.lapack
 
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError
-from .numeric import median_last_axis
+from .numeric import eigh_stack, median_last_axis, solve_stack
 from .validation import (as_matrix, as_points, check_duplicates, check_image_spread,
                          check_not_coplanar, check_same_length)
 
@@ -213,7 +212,7 @@ class DLTNormalEquations:
 
     @cached_property
     def _eigen(self):
-        return _eigh(self.normal)  # once per object: the conditioning and the normalised fit share it
+        return eigh_stack(self.normal)  # once per object: the conditioning and the normalised fit share it
 
     def inverse_conditions(self) -> np.ndarray:
         """``sigma_11 / sigma_1`` of each set's normalised system, as :func:`dlt_conditioning`, shape (K,).
@@ -241,7 +240,7 @@ class DLTNormalEquations:
         else:
             c = np.zeros(12)
             c[8:12] = self.Tw[:, 3]  # m34 of the caller's M is m3 of the normalised one times Tw's last column
-            y = _solve(self.normal, c)
+            y = solve_stack(self.normal, c)
             m = y / (y @ c)[:, None]
         M = _similarity_inverse(self.Ti) @ m.reshape(K, 3, 4) @ self.Tw
         if formulation == "normalized":
@@ -249,31 +248,10 @@ class DLTNormalEquations:
         return _orient(M, self.world)
 
 
-def _eigh(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``numpy.linalg.eigh`` of a short stack of 12x12 matrices by LAPACK's ``dsyevd`` (the same routine)."""
-    lam, vec = np.empty(N.shape[:2]), np.empty(N.shape)
-    for k, matrix in enumerate(N):
-        lam[k], vec[k], info = scipy.linalg.lapack.dsyevd(matrix, lower=1)
-        if info:
-            raise np.linalg.LinAlgError("Eigenvalues did not converge")
-    return lam, vec
-
-
-def _solve(N: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``numpy.linalg.solve`` of a short stack of matrices for one right-hand side, by LAPACK's
-    ``dgesv`` (the same routine), raising as numpy does on a singular matrix."""
-    out = np.empty(N.shape[:2])
-    for k, matrix in enumerate(N):
-        _, _, out[k], info = scipy.linalg.lapack.dgesv(matrix, b)
-        if info:
-            raise np.linalg.LinAlgError("Singular matrix")
-    return out
-
-
 def inverse_conditions(*equations: DLTNormalEquations) -> list[np.ndarray]:
     """:meth:`DLTNormalEquations.inverse_conditions` of several sets of equations, from one
     eigendecomposition of all their matrices (which each then keeps for :meth:`~DLTNormalEquations.solve`)."""
-    lam, vec = _eigh(np.concatenate([e.normal for e in equations]))
+    lam, vec = eigh_stack(np.concatenate([e.normal for e in equations]))
     start = 0
     for e in equations:
         stop = start + len(e.normal)
@@ -416,13 +394,15 @@ class Decomposition:
 
 
 def normalize_projection(M) -> np.ndarray:
-    """Scale M so that ``|m3| = 1`` and ``det(M[:, :3]) > 0`` (the proper sign)."""
-    M = as_matrix(M, "M", (3, 4))
-    n3 = np.linalg.norm(M[2, :3])
-    if n3 < 1e-300:
+    """Scale M so that ``|m3| = 1`` and ``det(M[:, :3]) > 0`` (the proper sign); M may be a stack ``(K, 3, 4)``."""
+    M = np.asarray(M, dtype=float) if np.ndim(M) == 3 else as_matrix(M, "M", (3, 4))
+    if M.shape[-2:] != (3, 4) or not np.isfinite(M).all():
+        raise InputError(f"M: expected finite matrices of shape (3, 4) or (K, 3, 4), got shape {M.shape}")
+    n3 = np.linalg.norm(M[..., 2, :3], axis=-1)
+    if not (n3 >= 1e-300).all():
         raise DegenerateConfigurationError("M: the first three entries of its third row are zero")
-    M = M / n3
-    return -M if np.linalg.det(M[:, :3]) < 0 else M
+    M = M / n3[..., None, None]
+    return np.where((np.linalg.det(M[..., :3]) < 0)[..., None, None], -M, M)
 
 
 def decompose_projection(M, *, method: str = "closed_form") -> Decomposition:

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg.lapack
 
-__all__ = ["median_last_axis"]
+__all__ = ["median_last_axis", "singular_values", "eigh_stack", "solve_stack"]
 
 
 def median_last_axis(a) -> np.ndarray:
@@ -21,3 +22,34 @@ def median_last_axis(a) -> np.ndarray:
         return np.full(s.shape[:-1], np.nan)
     k = n // 2
     return s[..., k] if n % 2 else (s[..., k - 1] + s[..., k]) / 2.0
+
+
+# numpy.linalg wraps every call in checks and conversions that cost as much as the
+# work on the package's small matrices; these call the same LAPACK routines directly.
+
+
+def singular_values(A: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.svd(A, compute_uv=False)`` by LAPACK's ``dgesdd``."""
+    _, s, _, info = scipy.linalg.lapack.dgesdd(A, compute_uv=0)
+    return s if info == 0 else np.linalg.svd(A, compute_uv=False)
+
+
+def eigh_stack(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.linalg.eigh`` of a short stack of symmetric matrices ``(K, n, n)``, by ``dsyevd``."""
+    lam, vec = np.empty(N.shape[:2]), np.empty(N.shape)
+    for k, matrix in enumerate(N):
+        lam[k], vec[k], info = scipy.linalg.lapack.dsyevd(matrix, lower=1)
+        if info:
+            raise np.linalg.LinAlgError("Eigenvalues did not converge")
+    return lam, vec
+
+
+def solve_stack(N: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve`` of a short stack of matrices ``(K, n, n)`` for one right-hand side
+    ``(n,)``, by ``dgesv``, raising as numpy does on a singular matrix."""
+    out = np.empty(N.shape[:2])
+    for k, matrix in enumerate(N):
+        _, _, out[k], info = scipy.linalg.lapack.dgesv(matrix, b)
+        if info:
+            raise np.linalg.LinAlgError("Singular matrix")
+    return out

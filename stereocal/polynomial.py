@@ -31,6 +31,7 @@ import scipy.linalg
 import scipy.linalg.lapack
 
 from .errors import IllConditionedError, InputError
+from .numeric import singular_values
 from .validation import as_points
 
 __all__ = ["BASES", "SCALINGS", "MAX_CONDITION", "Scaling", "monomial_exponents", "n_terms", "design_matrix",
@@ -42,6 +43,7 @@ SCALINGS = ("image", "bbox", "raw")
 #: Design matrices with a larger 2-norm condition number are refused.
 MAX_CONDITION = 1e12
 EPS = np.finfo(float).eps
+
 
 @dataclass(frozen=True)
 class Scaling:
@@ -191,13 +193,6 @@ def graded_exponents(order: int, basis: str) -> tuple[np.ndarray, dict]:
     return graded, positions
 
 
-def _singular_values(R: np.ndarray) -> np.ndarray:
-    """Singular values of a small square matrix, by LAPACK's ``dgesdd`` called directly
-    (``numpy.linalg.svd``'s own wrapping costs as much as the work at these sizes)."""
-    _, s, _, info = scipy.linalg.lapack.dgesdd(R, compute_uv=0)
-    return s if info == 0 else np.linalg.svd(R, compute_uv=False)
-
-
 class PolynomialFits(NamedTuple):
     """What :func:`fit_axis_polynomials` returns.
 
@@ -243,7 +238,7 @@ def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: 
             failures[order] = (f"{names[0]}: order {order} ({basis} basis) has {p} coefficients but only "
                                f"{len(uv)} points to fit them; lower the order or add points")
             continue
-        s = _singular_values(R[:p, :p])
+        s = singular_values(R[:p, :p])
         conds[order] = cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
         if not cond <= max_condition:
             failures[order] = (f"{names[0]}: the order-{order} design matrix has condition number {cond:.2e} > "

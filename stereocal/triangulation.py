@@ -51,15 +51,7 @@ def camera_normal_terms(M, pixels) -> np.ndarray:
     sweep's order pairs) with ``pixels`` of shape ``(K, N, 2)``: the result is
     then ``(10, K, N)``.
     """
-    M = np.asarray(M, dtype=float)
-    if M.ndim == 2:
-        M = normalize_projection(M)
-    else:  # normalize_projection for the whole stack at once
-        n3 = np.linalg.norm(M[:, 2, :3], axis=1)
-        if not (n3 >= 1e-300).all():
-            raise DegenerateConfigurationError("M: the first three entries of its third row are zero")
-        M = M / n3[:, None, None]
-        M = np.where((np.linalg.det(M[:, :, :3]) < 0)[:, None, None], -M, M)
+    M = normalize_projection(M)
     uv = np.asarray(pixels, dtype=float)
     seen = ~np.isnan(uv[..., 0])
     every = bool(seen.all())

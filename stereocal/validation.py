@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg.lapack
 
 from .errors import DegenerateConfigurationError, InputError
-from .numeric import median_last_axis
+from .numeric import median_last_axis, singular_values
 
 __all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
            "check_duplicates", "check_not_coplanar", "check_image_spread"]
@@ -120,11 +119,8 @@ def check_not_coplanar(world: np.ndarray, name: str, *, rel_tol: float = 1e-6) -
 
 
 def _centred_singular_values(points: np.ndarray) -> np.ndarray:
-    """Singular values of the points minus their centroid (LAPACK's ``dgesdd``, called directly:
-    at these sizes ``numpy.linalg.svd``'s wrapping costs as much as the work)."""
-    centred = points - np.ones(len(points)) @ points / len(points)
-    _, s, _, info = scipy.linalg.lapack.dgesdd(centred, compute_uv=0)
-    return s if info == 0 else np.linalg.svd(centred, compute_uv=False)
+    """Singular values of the points minus their centroid."""
+    return singular_values(points - np.ones(len(points)) @ points / len(points))
 
 
 def as_rotation(values, name: str = "R") -> np.ndarray:

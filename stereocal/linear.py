@@ -398,7 +398,8 @@ def normalize_projection(M) -> np.ndarray:
     M = np.asarray(M, dtype=float) if np.ndim(M) == 3 else as_matrix(M, "M", (3, 4))
     if M.shape[-2:] != (3, 4) or not np.isfinite(M).all():
         raise InputError(f"M: expected finite matrices of shape (3, 4) or (K, 3, 4), got shape {M.shape}")
-    n3 = np.linalg.norm(M[..., 2, :3], axis=-1)
+    # (one matrix: the norm's own summation, as before, so that printed round-off does not move)
+    n3 = np.linalg.norm(M[2, :3]) if M.ndim == 2 else np.linalg.norm(M[:, 2, :3], axis=1)
     if not (n3 >= 1e-300).all():
         raise DegenerateConfigurationError("M: the first three entries of its third row are zero")
     M = M / n3[..., None, None]

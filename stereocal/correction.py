@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from .camera import project
-from .errors import DegenerateConfigurationError, IllConditionedError, InputError
+from .errors import DegenerateConfigurationError, IllConditionedError, InputError, StereocalError
 from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_normal_equations, fit_dlt,
                      hartley_transforms, inverse_conditions, normalize_projection, refit_dlt)
 from .polynomial import (BASES, MAX_CONDITION, SCALINGS, AxisPolynomial, ErrorModel, Scaling, design_from_exponents,
@@ -33,7 +33,8 @@ from .validation import (as_image_size, as_matrix, as_points, check_duplicates, 
                          check_not_coplanar, check_same_length)
 
 __all__ = ["PaperOptions", "PaperCamera", "central_points", "effective_n_central", "OrderFamily", "fit_order_family",
-           "fit_paper_camera", "check_calibration_points", "MIN_CENTRAL_CONDITIONING", "MIN_CENTRAL_RIG_CONDITIONING"]
+           "fit_paper_camera", "check_calibration_points", "central_outlier", "MIN_CENTRAL_CONDITIONING",
+           "MIN_CENTRAL_RIG_CONDITIONING", "CENTRAL_OUTLIER_FACTOR"]
 
 #: Smallest inverse condition of the normalised DLT on the central points used for
 #: the initial linear fit; see :func:`central_points`.
@@ -42,6 +43,9 @@ MIN_CENTRAL_CONDITIONING = 1e-2
 MIN_CENTRAL_RIG_CONDITIONING = 1e-3
 #: Counts searched one by one (beyond: bisection) when growing the central points.
 _LINEAR_SEARCH = 32
+#: :func:`central_outlier` names a central point when the fit without it has a median residual
+#: this many times smaller than the fit with it.
+CENTRAL_OUTLIER_FACTOR = 3.0
 
 
 @dataclass(frozen=True)
@@ -255,6 +259,43 @@ def _central_search(image, n, center, world, rig=None, *, min_conditioning=MIN_C
     # the smallest count that passes, not just some boundary.
     k = next((k for k in range(lo + 1, hi) if well_posed(k)), hi)
     return np.sort(order[:k]), (tested[k] if k < len(order) else None)
+
+
+def central_outlier(world, image, central, *, factor: float = CENTRAL_OUTLIER_FACTOR):
+    """The central point (step 1) whose removal most improves the linear fit of the others, if it
+    improves it ``factor``-fold or more; else None.
+
+    The paper's method trusts its few central points: their linear model
+    (step 1) defines the errors every polynomial is fitted to, so a gross error
+    in one of them (a mislabelled or mismeasured target) corrupts the whole
+    calibration, and, pulled by it, the fit can misplace every central point.
+    That point's own residual therefore need not be the largest. What marks it
+    is that the normalised DLT of the others fits them far better than the fit
+    with it: each central point is left out in turn and the median residual
+    (px) of the remaining central points under the fit without it compared
+    with their median residual under the fit of all of them.
+
+    Returns ``(k, with_it, without_it)``: the position of that point in
+    ``central``, and the two median residuals.
+    """
+    world, image = np.asarray(world, dtype=float), np.asarray(image, dtype=float)
+    central = np.asarray(central)
+    if len(central) <= MIN_DLT_POINTS:
+        return None
+    W, U = world[central], image[central]
+    with_all = np.hypot(*(U - project(fit_dlt(W, U), W)).T)
+    best = None
+    for k in range(len(central)):
+        others = np.delete(np.arange(len(central)), k)
+        try:
+            M = fit_dlt(W[others], U[others])
+        except (StereocalError, np.linalg.LinAlgError):  # the others alone do not determine a camera
+            continue
+        without = float(np.median(np.hypot(*(U[others] - project(M, W[others])).T)))
+        with_it = float(np.median(with_all[others]))
+        if without * factor <= with_it and (best is None or without / with_it < best[2] / best[1]):
+            best = (k, with_it, without)
+    return best
 
 
 def _center_of(image_size, image: np.ndarray) -> np.ndarray:

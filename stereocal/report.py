@@ -17,6 +17,7 @@ from .camera import project
 from .errors import InputError, StereocalError
 from .evaluation import (FIT_FAILURES, default_folds, held_out_errors, outlier_threshold, reprojection_residuals,
                          residual_space, errors_on_test_set)
+from .correction import central_outlier
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
 from .points import MultiViewPoints
@@ -76,18 +77,44 @@ def _reprojection(model: RigModel, points) -> dict:
     return {"reprojection_rms_px": rms, "residual_space": " and ".join(spaces)}
 
 
-def _flags(name: str, entry: dict, dlt: list[dict]) -> list[str]:
-    """A non-linear model that ends above the DLT's in-sample RMS is flagged, with the DLT's skew."""
-    if name == "linear" or name in ("paper", "improved"):
+def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points) -> list[str]:
+    """What the in-sample fit says is wrong.
+
+    A non-linear model that ends above the DLT's in-sample RMS is flagged,
+    with the DLT's skew. The paper's method (and the improved variant) is
+    flagged when a point of its step 1 is an outlier of that step's own fit
+    (:func:`_central_outlier`): every later step trusts those few points, so
+    one gross error among them corrupts the whole calibration.
+    """
+    if name == "linear":
         return []
     flags = []
-    for d in dlt:
+    for c, d in enumerate(dlt):
+        if name in ("paper", "improved"):
+            flag = _central_outlier(model.cameras[c], points, c)
+            flags += [flag] if flag else []
+            continue
         rms = entry["reprojection_rms_px"][d["camera"]]
         if rms > d["rms_px"] * (1 + _WORSE_THAN_DLT):
             flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
                          f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg (a tilted "
                          "sensor or a view through a window, which this lens model cannot represent)")
     return flags
+
+
+def _central_outlier(camera, points, c: int) -> str | None:
+    """The flag of a central point of step 1 whose error corrupts the paper's calibration
+    (:func:`~stereocal.correction.central_outlier`), or None."""
+    world, image = points.view(c)
+    found = central_outlier(world, image, camera.central)
+    if found is None:
+        return None
+    k, with_it, without = found
+    row = int(np.flatnonzero(points.seen[c])[camera.central[k]]) + 2
+    return (f"camera {points.names[c] or 1}: row {row} looks grossly wrong: the linear model of step 1 is "
+            f"fitted to {len(camera.central)} central points, and without that row the others' median residual "
+            f"falls from {with_it:.3g} px to {without:.3g} px; every later step trusts those points, so one "
+            "gross error among them corrupts the whole calibration: check that point")
 
 
 def _errors_entry(result, points, key: str) -> dict:
@@ -123,7 +150,7 @@ def _method_entry(name, points, *, sizes, folds, seed, test, options, dlt, progr
             return {"error": f"no cross-validation fold could be fitted ({result.failed[0]})"}
         entry = _errors_entry(result, points, "held_out")
     entry.update(_reprojection(model, points))
-    entry["flags"] = _flags(name, entry, dlt)
+    entry["flags"] = _flags(name, entry, dlt, model, points)
     entry["orders"] = model.orders_text(points.names) or None
     entry["notes"] = list(model.notes)
     entry["calibration"] = model.to_dict()

@@ -250,3 +250,20 @@ def test_a_depth_level_held_out_as_a_test_set(tmp_path, capsys):
     assert paper["outside_calibrated_region"] > 100 and "outside_calibrated_region" not in linear
     assert "lie outside the image region the calibration points cover" in text
     assert linear["n"] == paper["n"] == int((top & (pts.seen.sum(axis=0) >= 2)).sum())
+
+
+def test_a_gross_error_in_a_central_point_is_named(tmp_path, scenario_csvs, capsys):
+    """A target mislabelled by 500 px that lands among the central points wrecks the paper's method
+    (every later step trusts those points); the report names its row, and nothing on the clean file."""
+    pts = read_points_csv(scenario_csvs[0])
+    clean, wrong = tmp_path / "clean.csv", tmp_path / "wrong.csv"
+    write_points_csv(clean, pts)
+    k = int(np.argmin(np.hypot(*(pts.left + [500.0, 0.0] - [1513.0, 1083.0]).T)))  # lands at the image centre
+    left = pts.left.copy()
+    left[k] += [500.0, 0.0]
+    write_points_csv(wrong, type(pts)(pts.world, left, pts.right, names=pts.names))
+    args = [*SIZE, "--methods", "linear,paper", "--orders", 3, 2, 3, 3, "--folds", 3]
+    code, text, _ = run(["calibrate", clean, *args], capsys)
+    assert code == 0 and "grossly wrong" not in text
+    code, text, _ = run(["calibrate", wrong, *args], capsys)
+    assert code == 0 and f"paper: camera L: row {k + 2} looks grossly wrong" in text

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from stereocal.correction import PaperCamera, PaperOptions, central_points, effective_n_central, fit_paper_camera
+from stereocal.correction import (PaperCamera, PaperOptions, central_outlier, central_points, effective_n_central,
+                                  fit_paper_camera)
 from stereocal.polynomial import (Scaling, design_condition, design_matrix, fit_axis_polynomial, monomial_exponents,
                                   n_terms)
 from stereocal.errors import IllConditionedError, InputError
@@ -240,3 +241,21 @@ def _m34_by_elimination(world, image, formulation="m34"):
     M = np.linalg.inv(Ti) @ m.reshape(3, 4) @ Tw
     assert M[2, 3] == pytest.approx(1.0, rel=1e-12)
     return M
+
+
+def test_central_outlier_names_the_grossly_wrong_central_point(default_data):
+    """One central pixel moved by 200 px is the point whose removal cleans the central fit; no point is
+    named on the clean data, nor when the wrong pixel is not a central one."""
+    world, image = default_data.calibration.view(0)
+    central = central_points(image, 21, np.array([1513.0, 1083.0]), world)
+    assert central_outlier(world, image, central) is None
+    for k in (0, 7, len(central) - 1):
+        wrong = image.copy()
+        wrong[central[k]] += [200.0, 0.0]
+        found = central_outlier(world, wrong, central)
+        assert found is not None and found[0] == k and found[1] > 10 * found[2]
+    far = np.setdiff1d(np.arange(len(world)), central)[0]
+    wrong = image.copy()
+    wrong[far] += [200.0, 0.0]
+    assert central_outlier(world, wrong, central) is None
+    assert central_outlier(world, image, central[:6]) is None  # no point can be left out of six

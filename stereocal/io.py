@@ -47,6 +47,10 @@ def read_csv_rows(path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     if not numbered:
         raise DataFileError(f"{path}: the file is empty; expected a header row")
     header = [h.strip() for h in numbered[0][1]]
+    for sep, name in ((";", "semicolons"), ("\t", "tabs")):
+        if len(header) == 1 and sep in header[0]:  # a spreadsheet's export in another locale
+            raise DataFileError(f"{path}: the header is one field holding {name}; the file is read as "
+                                "comma-separated values (X,Y,Z,uL,vL,...), with '.' as the decimal point")
     if all(_is_number(h) for h in header):
         raise DataFileError(f"{path}: the first row is numbers, not a header; expected a header row such as "
                             "X,Y,Z,uL,vL,uR,vR")

@@ -198,6 +198,8 @@ GOOD = "X,Y,Z,uL,vL,uR,vR\n" + "".join(f"{x},{x * x % 7},{x % 3},{100 + 7 * x},{
     ("X,Y,Z,uL,vL,uR,vR\n1,2,x,4,5,6,7\n", [], "row 2, column Z"),
     ("X,Y,Z,uL\n1,2,3,4\n", [], "lacks column(s) vL"),
     ("X,Y,Z,a,b\n1,2,3,4,5\n", [], "no pixel columns"),
+    ("X;Y;Z;uL;vL;uR;vR\n1;2;3;4,5;5;6;7\n", [], "one field holding semicolons; the file is read as comma"),
+    ("X\tY\tZ\tu\tv\n1\t2\t3\t4\t5\n", [], "one field holding tabs"),
     ("X,Y,Z,u,v,u1,v1\n1,2,3,4,5,6,7\n", [], "ambiguous pixel columns"),
     (None, [], "file not found"),
     ("X,Y,Z,uL,vL,uR,vR\n" + "1,2,3,4,5,6,7\n" * 3, [], "at least 6 points"),

@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import project
+from .correction import central_outlier
 from .errors import InputError, StereocalError
 from .evaluation import (FIT_FAILURES, default_folds, held_out_errors, outlier_threshold, reprojection_residuals,
                          residual_space, errors_on_test_set)
-from .correction import central_outlier
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
 from .points import MultiViewPoints
@@ -82,9 +82,10 @@ def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points) -> 
 
     A non-linear model that ends above the DLT's in-sample RMS is flagged,
     with the DLT's skew. The paper's method (and the improved variant) is
-    flagged when a point of its step 1 is an outlier of that step's own fit
-    (:func:`_central_outlier`): every later step trusts those few points, so
-    one gross error among them corrupts the whole calibration.
+    flagged when leaving one central point out makes the linear fit of step 1
+    far better for the others (:func:`~stereocal.correction.central_outlier`):
+    every later step trusts those few points, so one gross error among them
+    corrupts the whole calibration.
     """
     if name == "linear":
         return []

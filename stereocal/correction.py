@@ -283,18 +283,23 @@ def central_outlier(world, image, central, *, factor: float = CENTRAL_OUTLIER_FA
     if len(central) <= MIN_DLT_POINTS:
         return None
     W, U = world[central], image[central]
-    with_all = np.hypot(*(U - project(fit_dlt(W, U), W)).T)
+
+    def residuals(M, rows):
+        return np.hypot(*(U[rows] - project(M, W[rows])).T)
+
+    every = np.arange(len(central))
+    with_all = residuals(fit_dlt(W, U), every)
     best = None
-    for k in range(len(central)):
-        others = np.delete(np.arange(len(central)), k)
+    for k in every:
+        others = np.delete(every, k)
         try:
             M = fit_dlt(W[others], U[others])
         except (StereocalError, np.linalg.LinAlgError):  # the others alone do not determine a camera
             continue
-        without = float(np.median(np.hypot(*(U[others] - project(M, W[others])).T)))
+        without = float(np.median(residuals(M, others)))
         with_it = float(np.median(with_all[others]))
         if without * factor <= with_it and (best is None or without / with_it < best[2] / best[1]):
-            best = (k, with_it, without)
+            best = (int(k), with_it, without)
     return best
 
 

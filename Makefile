@@ -15,6 +15,15 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
+# The same instructions on every x86-64 machine, so that a rerun on another processor prints
+# the same digits (nbval compares them): OpenBLAS's AVX2 kernels even where AVX-512 exists
+# (its kernels differ in the order of their sums), and NumPy's AVX2 loops for the same reason.
+# Both are read when the libraries load, so the notebooks' kernels inherit them.
+ifeq ($(shell uname -m),x86_64)
+export OPENBLAS_CORETYPE := Haswell
+export NPY_DISABLE_CPU_FEATURES := X86_V4 AVX512_ICL AVX512_SPR
+endif
+
 .PHONY: reproduce test env bench lab full-mc corners clean html
 
 $(STAMP): environment.txt pyproject.toml

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from .errors import StereocalError
+from .evaluation import evaluation_scheme
 from .io import read_json, read_observations_csv, read_points_csv, write_columns_csv, write_json
 from .report import (DEFAULT_METHODS, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report,
                      reconstruct_from_calibration)
@@ -68,12 +69,14 @@ def _add_calibrate(sub) -> None:
                      help=f"comma-separated methods (default: {','.join(DEFAULT_METHODS)}; "
                           f"also: {','.join(OPTIONAL_METHODS)})")
     cal.add_argument("--folds", type=_positive_int,
-                     help="folds of the held-out evaluation (default: leave-one-out up to 100 "
-                          "points, 10-fold beyond)")
+                     help="folds of the held-out evaluation (default 5; leave-one-out where 5 folds would "
+                          "leave fewer than 50 training points)")
+    cal.add_argument("--repeats", type=_positive_int,
+                     help="draws of the folds (default 10 up to 2,000 points, 1 beyond; leave-one-out has one)")
     cal.add_argument("--test", metavar="TEST.csv",
                      help="calibrate on every point of POINTS and report the errors of these points "
                           "(same columns) instead of cross-validating")
-    cal.add_argument("--seed", type=int, default=0, help="seed of the fold assignment (default 0)")
+    cal.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the fold draws (default 0)")
     cal.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -133,19 +136,25 @@ def _calibrate(args) -> int:
     check_pixels_inside(points, sizes, args.points)
     test = None
     if args.test:
-        if args.folds is not None:
-            raise StereocalError("--folds: a test set (--test) replaces the cross-validation; give one or the other")
+        if args.folds is not None or args.repeats is not None:
+            raise StereocalError("--folds/--repeats: a test set (--test) replaces the cross-validation; give one "
+                                 "or the other")
         test = read_points_csv(args.test)
         check_pixels_inside(test, sizes, args.test)
     if args.orders is not None and len(args.orders) != 2 * points.n_cameras:
         raise StereocalError(f"--orders: expected one P Q pair per camera ({2 * points.n_cameras} numbers), "
                              f"got {len(args.orders)}")
-    folds = None if test is not None else args.folds
-    n_fits = len(names) * (1 + (folds or (len(points) if len(points) <= 100 else 10)) * (test is None))
+    try:
+        scheme = None if test is not None else evaluation_scheme(len(points), folds=args.folds,
+                                                                 repeats=args.repeats, seed=args.seed)
+    except StereocalError as exc:
+        raise StereocalError(f"--{exc}") from None
+    n_fits = len(names) * (1 + (0 if scheme is None else scheme.folds * scheme.repeats))
     with warnings.catch_warnings(), _progress_bar(n_fits, args.quiet) as progress:
         warnings.simplefilter("ignore")
-        result = calibration_report(points, image_size=sizes, methods=names, folds=folds, seed=args.seed,
-                                    test=test, orders=args.orders, source=args.points, progress=progress)
+        result = calibration_report(points, image_size=sizes, methods=names, folds=args.folds, repeats=args.repeats,
+                                    seed=args.seed, test=test, orders=args.orders, source=args.points,
+                                    progress=progress)
     if test is not None:
         result["evaluation"]["test"] = str(args.test)
     print("\n".join(format_report(result)))

@@ -25,8 +25,8 @@ import numpy as np
 
 from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError, StereocalError
-from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_normal_equations, fit_dlt,
-                     hartley_transforms, inverse_conditions, normalize_projection, refit_dlt)
+from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_conditioning, dlt_normal_equations,
+                     fit_dlt, hartley_transforms, inverse_conditions, normalize_projection, refit_dlt)
 from .polynomial import (BASES, MAX_CONDITION, SCALINGS, AxisPolynomial, ErrorModel, Scaling, design_from_exponents,
                          fit_axis_polynomials, graded_exponents)
 from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
@@ -154,6 +154,17 @@ class PaperCamera:
         """Ideal pixels of new observations (eq. 6 with the fitted eq. 7)."""
         return self.error_model.correct(pixels)
 
+    def project(self, world) -> np.ndarray:
+        """The observed pixels of world points: the inverse of the correction applied to ``M X``.
+
+        The paper's model maps observed pixels to ideal ones; this solves
+        ``u + delta(u) = M X`` for ``u`` (:meth:`~stereocal.polynomial.ErrorModel.invert`),
+        so that the model's residuals are measured in the observed image like
+        every other method's. NaN where the correction cannot be inverted (it
+        folds the image there, far outside the calibrated region).
+        """
+        return self.error_model.invert(project(self.M, as_points(world, "world", 3)))[0]
+
     def to_dict(self) -> dict:
         s = self.scaling
         return {"model": "paper", "M": self.M.tolist(), "M_initial": self.M_initial.tolist(),
@@ -261,7 +272,8 @@ def _central_search(image, n, center, world, rig=None, *, min_conditioning=MIN_C
     return np.sort(order[:k]), (tested[k] if k < len(order) else None)
 
 
-def central_outlier(world, image, central, *, factor: float = CENTRAL_OUTLIER_FACTOR):
+def central_outlier(world, image, central, *, center=None, factor: float = CENTRAL_OUTLIER_FACTOR,
+                    min_conditioning: float = MIN_CENTRAL_CONDITIONING):
     """The central point (step 1) whose removal most improves the linear fit of the others, if it
     improves it ``factor``-fold or more; else None.
 
@@ -275,25 +287,48 @@ def central_outlier(world, image, central, *, factor: float = CENTRAL_OUTLIER_FA
     (px) of the remaining central points under the fit without it compared
     with their median residual under the fit of all of them.
 
+    Without the left-out point the others may not determine a camera (the
+    points nearest the image centre of a block are nearly a plane and a line,
+    which is why step 1 added points until its fit was well-posed). They are
+    then completed as step 1 would complete them: with the next points nearest
+    ``center`` (default: the central pixels' centroid), until the normalised
+    DLT's inverse condition reaches ``min_conditioning``
+    (:func:`central_points`); the medians are still those of the same
+    remaining central points. With fewer than twice as many equations as the
+    DLT's 11 unknowns once a point is left out (fewer than 12 central points)
+    the test cannot tell one bad point from a poor fit, and says nothing.
+
     Returns ``(k, with_it, without_it)``: the position of that point in
     ``central``, and the two median residuals.
     """
     world, image = np.asarray(world, dtype=float), np.asarray(image, dtype=float)
     central = np.asarray(central)
-    if len(central) <= MIN_DLT_POINTS:
+    if 2 * (len(central) - 1) < 2 * 11:
         return None
     W, U = world[central], image[central]
+    center = U.mean(axis=0) if center is None else np.asarray(center, dtype=float)
+    rest = np.setdiff1d(np.arange(len(world)), central)
+    rest = rest[np.argsort(((image[rest] - center) ** 2).sum(axis=1), kind="stable")]
 
     def residuals(M, rows):
         return np.hypot(*(U[rows] - project(M, W[rows])).T)
+
+    def completed(others):  # the others, plus the nearest points step 1 would add to make them well-posed
+        extra = 0
+        while True:
+            idx = np.concatenate([central[others], rest[:extra]])
+            if dlt_conditioning(world[idx], image[idx]) >= min_conditioning or extra >= len(rest):
+                return idx
+            extra = min(len(rest), max(1, 2 * extra))
 
     every = np.arange(len(central))
     with_all = residuals(fit_dlt(W, U), every)
     best = None
     for k in every:
         others = np.delete(every, k)
+        idx = completed(others)
         try:
-            M = fit_dlt(W[others], U[others])
+            M = fit_dlt(world[idx], image[idx])
         except (StereocalError, np.linalg.LinAlgError):  # the others alone do not determine a camera
             continue
         without = float(np.median(residuals(M, others)))

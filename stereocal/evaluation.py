@@ -19,8 +19,9 @@ from .camera import project
 from .errors import ConvergenceError, InputError, StereocalError
 from .numeric import median_last_axis
 
-__all__ = ["error_statistics", "distance_statistics", "kfold_indices", "default_folds", "reprojection_residuals",
-           "residual_space", "point_errors", "HeldOut", "held_out_errors", "errors_on_test_set", "outlier_threshold",
+__all__ = ["error_statistics", "distance_statistics", "kfold_indices", "Scheme", "evaluation_scheme",
+           "DEFAULT_FOLDS", "DEFAULT_REPEATS", "MANY_POINTS", "MIN_TRAINING_POINTS", "reprojection_residuals",
+           "residual_dimension", "point_errors", "HeldOut", "held_out_errors", "errors_on_test_set", "outlier_threshold",
            "paired_bootstrap", "decomposition_table", "rotation_angle_deg", "FIT_FAILURES"]
 
 #: What a calibration that cannot be fitted raises (numerical failures included).
@@ -77,37 +78,116 @@ def error_statistics(estimated, truth) -> dict:
     return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in out.items()}
 
 
-def kfold_indices(n: int, folds: int, seed: int) -> list[np.ndarray]:
-    """Shuffled k-fold split of ``range(n)`` from an explicit seed."""
+def kfold_indices(n: int, folds: int, seed) -> list[np.ndarray]:
+    """Shuffled k-fold split of ``range(n)`` from an explicit seed (an int, or a sequence of ints
+    such as ``(seed, draw)`` for the draws of a repeated k-fold)."""
     if not 2 <= folds <= n:
         raise InputError(f"folds: need 2 <= folds <= number of points ({n}), got {folds}")
     perm = np.random.default_rng(seed).permutation(n)
     return [np.sort(f) for f in np.array_split(perm, folds)]
 
 
-def default_folds(n_points: int, *, loo_limit: int = 100) -> int:
-    """Leave-one-out (``n_points`` folds) up to ``loo_limit`` points, 10-fold beyond."""
-    return n_points if n_points <= loo_limit else 10
+#: Folds of the default held-out evaluation (repeated k-fold).
+DEFAULT_FOLDS = 5
+#: Fold draws of the default evaluation up to :data:`MANY_POINTS` points (one draw beyond: each
+#: draw costs a calibration per fold, and with that many points one draw varies little).
+DEFAULT_REPEATS = 10
+MANY_POINTS = 2000
+#: Fewest training points a fold may leave before the default becomes leave-one-out: twice the
+#: 25 coefficients of the largest polynomial the paper's sweep tries (order 4, tensor basis).
+MIN_TRAINING_POINTS = 50
 
 
-def residual_space(model) -> str:
-    """Where :func:`reprojection_residuals` measures: ``"image"`` or ``"corrected image"``."""
-    return "image" if hasattr(model, "project") else "corrected image"
+@dataclass(frozen=True)
+class Scheme:
+    """How held-out errors are obtained (:func:`evaluation_scheme`).
+
+    ``folds`` folds drawn ``repeats`` times (draw ``r`` from the seed ``(seed, r)``);
+    ``folds == n_points`` is leave-one-out, which has one draw. ``reason`` says why
+    the default was changed, if it was.
+    """
+
+    folds: int
+    repeats: int
+    seed: int
+    n_points: int
+    reason: str = ""
+
+    @property
+    def leave_one_out(self) -> bool:
+        return self.folds == self.n_points
+
+    @property
+    def name(self) -> str:
+        """``"leave-one-out"``, ``"5-fold"`` or ``"5-fold x 10"``."""
+        if self.leave_one_out:
+            return "leave-one-out"
+        return f"{self.folds}-fold" + (f" x {self.repeats}" if self.repeats > 1 else "")
+
+    @property
+    def kind(self) -> str:
+        """The ``scheme`` of a findings row: ``"loo"``, ``"repeated k-fold"`` or ``"k-fold"``."""
+        return "loo" if self.leave_one_out else "repeated k-fold" if self.repeats > 1 else "k-fold"
+
+    def splits(self):
+        """``(draw, held-out indices)`` of every fold of every draw."""
+        for r in range(self.repeats):
+            for held in kfold_indices(self.n_points, self.folds, (self.seed, r)):
+                yield r, held
+
+    def to_dict(self) -> dict:
+        out = {"scheme": self.name, "folds": self.folds, "repeats": self.repeats, "seed": self.seed}
+        if self.reason:
+            out["reason"] = self.reason
+        return out
+
+
+def evaluation_scheme(n_points: int, *, folds: int | None = None, repeats: int | None = None,
+                      seed: int = 0) -> Scheme:
+    """The held-out evaluation of a calibration on ``n_points`` points.
+
+    Default: repeated ``DEFAULT_FOLDS``-fold cross-validation, ``DEFAULT_REPEATS``
+    draws of the folds up to ``MANY_POINTS`` points and one draw beyond;
+    leave-one-out where the folds would leave fewer than ``MIN_TRAINING_POINTS``
+    training points (the reason is kept). ``folds`` and ``repeats`` override
+    the defaults; leave-one-out (``folds == n_points``) has a single draw.
+    """
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise InputError(f"seed: expected a non-negative integer, got {seed!r}")
+    if repeats is not None and (isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1):
+        raise InputError(f"repeats: expected a positive integer, got {repeats!r}")
+    reason = ""
+    if folds is None:
+        folds = DEFAULT_FOLDS
+        if n_points - -(-n_points // folds) < MIN_TRAINING_POINTS:
+            folds = n_points
+            reason = (f"{DEFAULT_FOLDS} folds would leave fewer than {MIN_TRAINING_POINTS} training points: "
+                      "leave-one-out instead")
+    if not 2 <= folds <= n_points:
+        raise InputError(f"folds: need 2 <= folds <= {n_points} (the number of points), got {folds}")
+    if repeats is None:
+        repeats = DEFAULT_REPEATS if n_points <= MANY_POINTS else 1
+    if folds == n_points and repeats > 1:
+        repeats = 1  # leave-one-out has one split
+    return Scheme(int(folds), int(repeats), int(seed), int(n_points), reason)
+
+
+def residual_dimension(points) -> int:
+    """2 (pixels) for one camera, 3 (world units) for two or more."""
+    return 2 if points.n_cameras == 1 else 3
 
 
 def reprojection_residuals(model, world, pixels) -> np.ndarray:
     """Observed minus predicted pixels of one camera, shape ``(N, 2)``.
 
-    A model with a forward lens model (``project(world)``: the linear model,
-    Tsai, OpenCV, a true camera) is compared in the observed image. The paper's
-    method has only the inverse map (observed to ideal pixels), so its residual
-    is taken in the corrected image, ``correct(u_observed) - M X``; its
-    correction changes lengths by a few percent at most, so the two are
-    comparable (:func:`residual_space` says which one a model uses).
+    Every model projects world points into the observed image
+    (``model.project``: the lens model of Tsai, OpenCV and the true cameras,
+    the inverse of the polynomial correction for the paper's method,
+    :meth:`~stereocal.correction.PaperCamera.project`), so the residuals of all
+    methods are measured alike. NaN where a model cannot project a point (the
+    paper's correction does not invert there).
     """
-    if hasattr(model, "project"):
-        return np.asarray(pixels, dtype=float) - model.project(world)
-    return model.correct(pixels) - project(model.M, world)
+    return np.asarray(pixels, dtype=float) - model.project(world)
 
 
 def point_errors(model, points) -> np.ndarray:
@@ -121,39 +201,74 @@ def point_errors(model, points) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class HeldOut:
-    """Held-out errors of one method on a point set.
+    """Held-out errors of one method on a point set, over one or several draws of the folds.
 
     Attributes
     ----------
-    errors : ndarray, shape (N, 3) or (N, 2)
-        Each point's error (:func:`point_errors`) from a calibration that did not
-        use it; NaN for points in folds that could not be fitted, or that fewer
-        than two cameras see.
-    scheme : str
-        ``"leave-one-out"``, ``"<k>-fold"`` or ``"test set"``.
-    folds : int
+    draws : ndarray, shape (R, N, 3) or (R, N, 2)
+        Each point's error (:func:`point_errors`) in each draw, from a
+        calibration that did not use it; NaN for points in folds that could not
+        be fitted, that fewer than two cameras see, or that the model cannot
+        project (one camera).
+    scheme : Scheme or str
+        How the draws were made (a :class:`Scheme`), or ``"test set"``.
     failed : tuple of str
         One message per fold that could not be fitted.
     """
 
-    errors: np.ndarray
-    scheme: str
-    folds: int
+    draws: np.ndarray
+    scheme: object
     failed: tuple = ()
 
     @property
+    def name(self) -> str:
+        return self.scheme if isinstance(self.scheme, str) else self.scheme.name
+
+    @property
+    def n_folds(self) -> int:
+        """Folds fitted in all (folds times draws; 1 for a test set)."""
+        return 1 if isinstance(self.scheme, str) else self.scheme.folds * self.scheme.repeats
+
+    @property
     def distances(self) -> np.ndarray:
-        return np.linalg.norm(self.errors, axis=1)
+        """Each point's error magnitude, averaged over the draws as a quadratic mean (so that the RMS
+        over points is the RMS over every point of every draw); NaN where no draw has it."""
+        d2 = np.einsum("rni,rni->rn", self.draws, self.draws)
+        finite = np.isfinite(d2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.sqrt(np.where(finite, d2, 0.0).sum(axis=0) / finite.sum(axis=0))
+
+    @property
+    def errors(self) -> np.ndarray:
+        """The signed errors ``(N, dim)`` averaged over the draws (NaN where no draw has them)."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a point no draw has: NaN
+            return np.nanmean(self.draws, axis=0)
+
+    @property
+    def rms_by_draw(self) -> np.ndarray:
+        """The RMS error of each draw over its points, shape ``(R,)``."""
+        d2 = np.einsum("rni,rni->rn", self.draws, self.draws)
+        finite = np.isfinite(d2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.sqrt(np.where(finite, d2, 0.0).sum(axis=1) / finite.sum(axis=1))
 
     def statistics(self) -> dict:
-        """:func:`distance_statistics` of the distances, with the scheme and the failed folds."""
-        return {**distance_statistics(self.distances), "scheme": self.scheme, "folds": self.folds,
-                "failed_folds": len(self.failed)}
+        """:func:`distance_statistics` of the distances, with the scheme, the failed folds and,
+        over several draws, the range of the RMS over the draws."""
+        out = {**distance_statistics(self.distances), "scheme": self.name, "folds": self.n_folds,
+               "failed_folds": len(self.failed)}
+        if len(self.draws) > 1:
+            rms = self.rms_by_draw
+            out["rms_by_draw"] = [float(x) for x in rms]
+            out["rms_range"] = [float(np.nanmin(rms)), float(np.nanmax(rms))]
+        return out
 
 
-def held_out_errors(fit: Callable, points, *, folds: int | None = None, seed: int = 0,
-                    quiet: bool = True, progress: Callable | None = None) -> HeldOut:
-    """Every point's error from a calibration fitted on the other folds.
+def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats: int | None = None,
+                    seed: int = 0, scheme: Scheme | None = None, quiet: bool = True,
+                    progress: Callable | None = None) -> HeldOut:
+    """Every point's error from calibrations fitted on the other folds, over repeated fold draws.
 
     Parameters
     ----------
@@ -164,34 +279,30 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, seed: in
         the training points of each fold only (nested cross-validation), so no
         held-out point influences its own error.
     points : MultiViewPoints
-    folds : int, optional
-        ``len(points)`` is leave-one-out; default :func:`default_folds`.
-    seed : int
-        Seed of the fold assignment.
+    folds, repeats, seed : optional
+        The :func:`evaluation_scheme` (or pass ``scheme`` itself).
     progress : callable, optional
         Called after each fold.
 
     A fold that cannot be fitted is recorded in ``failed`` and its points get
-    NaN errors; the others still count.
+    NaN errors in that draw; the others still count.
     """
     n = len(points)
-    folds = default_folds(n) if folds is None else folds
-    dim = 2 if points.n_cameras == 1 else 3
-    errors = np.full((n, dim), np.nan)
+    scheme = scheme or evaluation_scheme(n, folds=folds, repeats=repeats, seed=seed)
+    draws = np.full((scheme.repeats, n, residual_dimension(points)), np.nan)
     failed = []
     with warnings.catch_warnings():
         if quiet:
             warnings.simplefilter("ignore")
-        for held in kfold_indices(n, folds, seed):
+        for r, held in scheme.splits():
             train = np.setdiff1d(np.arange(n), held)
             try:
-                errors[held] = point_errors(fit(points.subset(train)), points.subset(held))
+                draws[r, held] = point_errors(fit(points.subset(train)), points.subset(held))
             except FIT_FAILURES as exc:
                 failed.append(f"calibrating on {len(train)} of the {n} points: {exc}")
             if progress is not None:
                 progress()
-    scheme = "leave-one-out" if folds == n else f"{folds}-fold"
-    return HeldOut(errors, scheme, folds, tuple(failed))
+    return HeldOut(draws, scheme, tuple(failed))
 
 
 def errors_on_test_set(model, test) -> HeldOut:
@@ -200,7 +311,7 @@ def errors_on_test_set(model, test) -> HeldOut:
         errors = point_errors(model, test)
     except ConvergenceError as exc:
         raise ConvergenceError(f"test set: {exc}") from None
-    return HeldOut(errors, "test set", 1)
+    return HeldOut(errors[None], "test set")
 
 
 def outlier_threshold(d, *, k: float = 5.0) -> float:

@@ -233,6 +233,14 @@ class DLTNormalEquations:
         coordinates is a linear constraint ``c . m = 1`` (every equation's
         residual scales by the same image factor, so the two problems have the
         same solution), ``m = N^-1 c / (c . N^-1 c)``.
+
+        On exact data (no noise, a pinhole lens) the camera fits every equation,
+        so ``N`` is singular: its null vector ``v`` is the camera, and the
+        constrained minimum is ``v / (c . v)``, with no residual. LU solves a
+        nearly singular ``N`` as inverse iteration does, towards that same
+        ``v``; only a pivot that is exactly zero needs the null vector itself,
+        which the eigendecomposition gives (every other matrix keeps the LU
+        solution, bit for bit).
         """
         K = len(self.normal)
         if formulation == "normalized":
@@ -240,7 +248,9 @@ class DLTNormalEquations:
         else:
             c = np.zeros(12)
             c[8:12] = self.Tw[:, 3]  # m34 of the caller's M is m3 of the normalised one times Tw's last column
-            y = solve_stack(self.normal, c)
+            y, singular = solve_stack(self.normal, c)
+            if singular.any():
+                y[singular] = self._eigen[1][singular, :, 0]
             m = y / (y @ c)[:, None]
         M = _similarity_inverse(self.Ti) @ m.reshape(K, 3, 4) @ self.Tw
         if formulation == "normalized":

@@ -44,12 +44,19 @@ def eigh_stack(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lam, vec
 
 
-def solve_stack(N: np.ndarray, b: np.ndarray) -> np.ndarray:
+def solve_stack(N: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``numpy.linalg.solve`` of a short stack of matrices ``(K, n, n)`` for one right-hand side
-    ``(n,)``, by ``dgesv``, raising as numpy does on a singular matrix."""
+    ``(n,)``, by ``dgesv``.
+
+    Returns the solutions ``(K, n)`` and which matrices were exactly singular
+    (LU met a zero pivot; their rows of the solution are NaN): the caller
+    decides what a singular matrix means.
+    """
     out = np.empty(N.shape[:2])
+    singular = np.zeros(len(N), dtype=bool)
     for k, matrix in enumerate(N):
         _, _, out[k], info = scipy.linalg.lapack.dgesv(matrix, b)
         if info:
-            raise np.linalg.LinAlgError("Singular matrix")
-    return out
+            singular[k] = True
+            out[k] = np.nan
+    return out, singular

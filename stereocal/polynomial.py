@@ -35,13 +35,16 @@ from .numeric import singular_values
 from .validation import as_points
 
 __all__ = ["BASES", "SCALINGS", "MAX_CONDITION", "Scaling", "monomial_exponents", "n_terms", "design_matrix",
-           "design_from_exponents", "design_condition", "AxisPolynomial", "fit_axis_polynomial",
+           "design_from_exponents", "design_gradients", "design_condition", "AxisPolynomial", "fit_axis_polynomial",
            "graded_exponents", "PolynomialFits", "fit_axis_polynomials", "ErrorModel"]
 
 BASES = ("tensor", "total")
 SCALINGS = ("image", "bbox", "raw")
 #: Design matrices with a larger 2-norm condition number are refused.
 MAX_CONDITION = 1e12
+#: :meth:`ErrorModel.invert` stops when the correction of its pixels is this close (px) to the target.
+INVERSION_TOLERANCE = 1e-10
+MAX_INVERSION_ITERATIONS = 50
 EPS = np.finfo(float).eps
 
 
@@ -119,6 +122,21 @@ def design_from_exponents(st: np.ndarray, exps: np.ndarray) -> np.ndarray:
     return powers[0][:, exps[:, 0]] * powers[1][:, exps[:, 1]]
 
 
+def design_gradients(st: np.ndarray, exps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The columns' derivatives ``(i s^(i-1) t^k, k s^i t^(k-1))`` with respect to the scaled
+    pixel ``(s, t)`` (:func:`design_from_exponents`), each ``(N, T)``."""
+    order = int(exps.max()) if len(exps) else 0
+    powers = np.empty((2, len(st), order + 1))
+    powers[:, :, 0] = 1.0
+    for p in range(1, order + 1):
+        powers[:, :, p] = powers[:, :, p - 1] * st.T
+    i, k = exps[:, 0], exps[:, 1]
+    lower_i, lower_k = np.maximum(i - 1, 0), np.maximum(k - 1, 0)
+    d_s = i * powers[0][:, lower_i] * powers[1][:, k]
+    d_t = k * powers[0][:, i] * powers[1][:, lower_k]
+    return d_s, d_t
+
+
 def design_condition(uv, order: int, basis: str = "tensor", scaling: Scaling = Scaling()) -> float:
     """2-norm condition number of the design matrix of eq. (7) for these pixels."""
     uv = as_points(uv, "uv", 2)
@@ -142,6 +160,12 @@ class AxisPolynomial:
     def __call__(self, uv) -> np.ndarray:
         uv = as_points(uv, "pixels", 2)
         return design_matrix(uv, self.order, self.basis, self.scaling) @ self.coef
+
+    def gradient(self, uv) -> np.ndarray:
+        """``(d delta / du, d delta / dv)`` at observed pixels, shape ``(N, 2)``."""
+        uv = as_points(uv, "pixels", 2)
+        d_s, d_t = design_gradients(self.scaling.apply(uv), self.exponents)
+        return np.column_stack([d_s @ self.coef / self.scaling.su, d_t @ self.coef / self.scaling.sv])
 
     def to_dict(self) -> dict:
         s = self.scaling
@@ -278,3 +302,64 @@ class ErrorModel:
         """Ideal pixels ``(u + delta_u, v + delta_v)`` (eq. 6)."""
         uv = as_points(uv, "pixels", 2)
         return uv + self(uv)
+
+    def jacobian(self, uv) -> np.ndarray:
+        """The Jacobian of :meth:`correct` at observed pixels, ``(N, 2, 2)``: ``I + d delta / d(u, v)``."""
+        uv = as_points(uv, "pixels", 2)
+        J = np.empty((len(uv), 2, 2))
+        J[:, 0], J[:, 1] = self.du.gradient(uv), self.dv.gradient(uv)
+        J[:, 0, 0] += 1.0
+        J[:, 1, 1] += 1.0
+        return J
+
+    def invert(self, ideal, *, tolerance: float = INVERSION_TOLERANCE,
+               max_iterations: int = MAX_INVERSION_ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
+        """The observed pixels whose correction is ``ideal``: solve ``u + delta(u) = ideal`` (eq. 6).
+
+        Newton's method from ``ideal - delta(ideal)`` (the first-order inverse),
+        every point at once. A point converges when the correction of its
+        solution is within ``tolerance`` px of ``ideal`` and the Jacobian there
+        keeps the image's orientation (``det > 0``: the correction does not fold
+        the image onto itself, so the solution is the one the correction maps
+        there without ambiguity). Returns the pixels ``(N, 2)``, NaN where a
+        point did not converge, and which converged. ``tolerance`` is widened
+        by the round-off of pixels too large for it (8 eps times the coordinate).
+
+        Inside the region the polynomials were fitted on, the correction is a
+        few percent from the identity and Newton converges in a few steps;
+        far outside it the polynomial can fold, and there the observed pixel of
+        a 3-D point is not defined by the model.
+        """
+        ideal = as_points(ideal, "ideal", 2)
+        # the tolerance, widened where the pixels are so large that it is below their round-off
+        tol = tolerance + 8 * EPS * np.abs(ideal).max(axis=1)
+        u = ideal - self(ideal)
+        active = np.ones(len(u), dtype=bool)
+        residual = np.full(len(u), np.inf)
+        for _ in range(max_iterations):
+            idx = np.flatnonzero(active)
+            if not len(idx):
+                break
+            r = self.correct(u[idx]) - ideal[idx]
+            residual[idx] = np.hypot(r[:, 0], r[:, 1])
+            J = self.jacobian(u[idx])
+            det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+            done = residual[idx] <= tol[idx]
+            active[idx[done]] = False
+            step = idx[~done]
+            if not len(step):
+                break
+            J, r, det = J[~done], r[~done], det[~done]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                du = (J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1]) / det
+                dv = (J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0]) / det
+            u[step, 0] -= du
+            u[step, 1] -= dv
+            diverged = ~np.isfinite(u[step]).all(axis=1)
+            active[step[diverged]] = False
+        with np.errstate(all="ignore"):
+            J = self.jacobian(np.where(np.isfinite(u), u, 0.0))
+        folded = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] <= 0
+        converged = (residual <= tol) & ~folded & np.isfinite(u).all(axis=1)
+        u[~converged] = np.nan
+        return u, converged

@@ -16,8 +16,8 @@ import numpy as np
 from .camera import project
 from .correction import central_outlier
 from .errors import InputError, StereocalError
-from .evaluation import (FIT_FAILURES, default_folds, held_out_errors, outlier_threshold, reprojection_residuals,
-                         residual_space, errors_on_test_set)
+from .evaluation import (FIT_FAILURES, errors_on_test_set, evaluation_scheme, held_out_errors, outlier_threshold,
+                         reprojection_residuals)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
 from .points import MultiViewPoints
@@ -67,34 +67,32 @@ def linear_diagnostics(points) -> list[dict]:
 
 
 def _reprojection(model: RigModel, points) -> dict:
-    """In-sample reprojection RMS (px) per camera, and where it is measured."""
+    """In-sample reprojection RMS (px) per camera, in the observed image (every method alike)."""
     rms = {}
     for c, cam in enumerate(model.cameras):
         world, image = points.view(c)
         r = reprojection_residuals(cam, world, image)
-        rms[points.names[c] or "1"] = float(np.sqrt((r**2).sum(axis=1).mean()))
-    spaces = sorted({residual_space(cam) for cam in model.cameras})
-    return {"reprojection_rms_px": rms, "residual_space": " and ".join(spaces)}
+        rms[points.names[c] or "1"] = float(np.sqrt(np.nanmean((r**2).sum(axis=1))))
+    return {"reprojection_rms_px": rms}
 
 
-def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points) -> list[str]:
+def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points, sizes) -> list[str]:
     """What the in-sample fit says is wrong.
 
-    A non-linear model that ends above the DLT's in-sample RMS is flagged,
-    with the DLT's skew. The paper's method (and the improved variant) is
-    flagged when leaving one central point out makes the linear fit of step 1
-    far better for the others (:func:`~stereocal.correction.central_outlier`):
-    every later step trusts those few points, so one gross error among them
-    corrupts the whole calibration.
+    A model with a lens correction that ends above the DLT's in-sample RMS
+    (both in the observed image) is flagged, with the DLT's skew. The paper's
+    method (and the improved variant) is also flagged when leaving one central
+    point out makes the linear fit of step 1 far better for the others
+    (:func:`~stereocal.correction.central_outlier`): every later step trusts
+    those few points, so one gross error among them corrupts the whole calibration.
     """
     if name == "linear":
         return []
     flags = []
     for c, d in enumerate(dlt):
         if name in ("paper", "improved"):
-            flag = _central_outlier(model.cameras[c], points, c)
+            flag = _central_outlier(model.cameras[c], points, c, sizes[c])
             flags += [flag] if flag else []
-            continue
         rms = entry["reprojection_rms_px"][d["camera"]]
         if rms > d["rms_px"] * (1 + _WORSE_THAN_DLT):
             flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
@@ -103,11 +101,11 @@ def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points) -> 
     return flags
 
 
-def _central_outlier(camera, points, c: int) -> str | None:
+def _central_outlier(camera, points, c: int, size) -> str | None:
     """The flag of a central point of step 1 whose error corrupts the paper's calibration
     (:func:`~stereocal.correction.central_outlier`), or None."""
     world, image = points.view(c)
-    found = central_outlier(world, image, camera.central)
+    found = central_outlier(world, image, camera.central, center=np.asarray(size, dtype=float) / 2.0)
     if found is None:
         return None
     k, with_it, without = found
@@ -124,6 +122,7 @@ def _errors_entry(result, points, key: str) -> dict:
     entry = {key: stats, "per_point": [None if not np.isfinite(x) else float(x) for x in d]}
     if result.failed:
         entry[key]["failures"] = list(result.failed)
+    stats["without_error"] = int(np.isnan(d).sum())
     if stats["n"] >= 5:
         threshold = outlier_threshold(d)
         entry["outliers"] = {"threshold": threshold,
@@ -131,7 +130,7 @@ def _errors_entry(result, points, key: str) -> dict:
     return entry
 
 
-def _method_entry(name, points, *, sizes, folds, seed, test, options, dlt, progress) -> dict:
+def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) -> dict:
     fit = method_fitter(name, image_size=sizes, **options)
     try:
         model = fit(points)
@@ -146,12 +145,12 @@ def _method_entry(name, points, *, sizes, folds, seed, test, options, dlt, progr
         if outside is not None:
             entry["test"]["outside_calibrated_region"] = int(outside.sum())
     else:
-        result = held_out_errors(fit, points, folds=folds, seed=seed, progress=progress)
-        if len(result.failed) == result.folds:
+        result = held_out_errors(fit, points, scheme=scheme, progress=progress)
+        if len(result.failed) == result.n_folds:
             return {"error": f"no cross-validation fold could be fitted ({result.failed[0]})"}
         entry = _errors_entry(result, points, "held_out")
     entry.update(_reprojection(model, points))
-    entry["flags"] = _flags(name, entry, dlt, model, points)
+    entry["flags"] = _flags(name, entry, dlt, model, points, sizes)
     entry["orders"] = model.orders_text(points.names) or None
     entry["notes"] = list(model.notes)
     entry["calibration"] = model.to_dict()
@@ -170,8 +169,8 @@ def outside_calibrated_region(model: RigModel, points) -> np.ndarray | None:
     return out
 
 
-def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=None, seed: int = 0, test=None,
-                       orders=None, source: str = "points", progress=None) -> dict:
+def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=None, repeats=None, seed: int = 0,
+                       test=None, orders=None, source: str = "points", progress=None) -> dict:
     """Fit each method, judge it on held-out points, and describe the result (JSON-ready).
 
     Parameters
@@ -180,37 +179,37 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
         Calibration points (every method is fitted on all of them).
     image_size : (int, int) or one pair per camera
     methods : sequence of str
-    folds : int, optional
-        Cross-validation folds (default :func:`~stereocal.evaluation.default_folds`);
-        not with ``test``.
+    folds, repeats : int, optional
+        Folds and fold draws of the held-out evaluation (default
+        :func:`~stereocal.evaluation.evaluation_scheme`: 5-fold, 10 draws up to
+        2,000 points, leave-one-out for small sets); not with ``test``.
     seed : int
-        Seed of the fold assignment.
+        Seed of the fold draws.
     test : MultiViewPoints, optional
         A separate test set (same cameras): its errors replace cross-validation.
     orders : sequence of int, optional
         Fixed orders of the paper's method, ``P, Q`` per camera.
     progress : callable, optional
-        Called after each fit (one per method, plus one per fold).
+        Called after each fit (one per method, plus one per fold of every draw).
     """
     sizes = as_image_sizes(image_size, points.n_cameras)
-    if test is not None and folds is not None:
-        raise InputError("--folds: a test set replaces the cross-validation; give one or the other")
+    if test is not None and (folds is not None or repeats is not None):
+        raise InputError("--folds/--repeats: a test set replaces the cross-validation; give one or the other")
     if test is not None and test.names != points.names:
         raise InputError(f"test: its cameras {test.names} differ from the calibration points' {points.names}")
-    folds = None if test is not None else (default_folds(len(points)) if folds is None else folds)
-    if folds is not None and not 2 <= folds <= len(points):
-        raise InputError(f"--folds: need 2 <= folds <= {len(points)} (the number of points), got {folds}")
+    try:
+        scheme = None if test is not None else evaluation_scheme(len(points), folds=folds, repeats=repeats, seed=seed)
+    except InputError as exc:
+        raise InputError(f"--{exc}") from None
     dlt = linear_diagnostics(points)
     result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,
               "cameras": list(points.names), "image_size": [list(s) for s in sizes],
               "unit": "px" if points.n_cameras == 1 else "world",
-              "evaluation": ({"scheme": "test set", "n_test": len(test)} if test is not None else
-                             {"scheme": "leave-one-out" if folds == len(points) else f"{folds}-fold",
-                              "folds": folds, "seed": seed}),
+              "evaluation": {"scheme": "test set", "n_test": len(test)} if test is not None else scheme.to_dict(),
               "linear_diagnostics": dlt, "notes": [], "methods": {}}
     for name in methods:
         opts = {"orders": tuple(orders)} if orders is not None and name == "paper" else {}
-        result["methods"][name] = _method_entry(name, points, sizes=sizes, folds=folds, seed=seed, test=test,
+        result["methods"][name] = _method_entry(name, points, sizes=sizes, scheme=scheme, test=test,
                                                 options=opts, dlt=dlt, progress=progress)
     result["notes"] = _notes(result, points)
     return result
@@ -219,8 +218,11 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
 def _notes(result: dict, points) -> list[str]:
     notes = []
     if points.n_cameras == 1:
-        notes.append("one camera: errors are reprojection residuals in pixels; for the paper's method in the "
-                     "corrected image, |correct(u_observed) - M X|")
+        notes.append("one camera: errors are reprojection residuals in pixels, in the observed image for every "
+                     "method (the paper's correction is inverted to project a world point)")
+    reason = result["evaluation"].get("reason")
+    if reason:
+        notes.append(reason)
     mirrored = [d["camera"] for d in result["linear_diagnostics"] if d["left_handed"]]
     rotation = [m for m in result["methods"] if m in ROTATION_METHODS]
     if mirrored and rotation:
@@ -239,7 +241,9 @@ def format_report(result: dict) -> list[str]:
     lines += [f"note: {n}" for n in result["notes"]]
     names = result["cameras"]
     cams = " ".join(f"{'rms ' + (n or '1'):>9}" for n in names)
-    lines.append(f"{'method':<13} {'mean':>9} {'median':>9} {'rms':>9} {'max':>9} {'n':>5}  {cams}  orders")
+    ranges = ev.get("repeats", 1) > 1
+    spread = f" {'rms range over draws':>21}" if ranges else ""
+    lines.append(f"{'method':<13} {'mean':>9} {'median':>9} {'rms':>9}{spread} {'max':>9} {'n':>5}  {cams}  orders")
     tail = []
     for name, e in result["methods"].items():
         if "error" in e:
@@ -247,8 +251,13 @@ def format_report(result: dict) -> list[str]:
             continue
         s = e.get("held_out") or e["test"]
         rms = " ".join(f"{e['reprojection_rms_px'][n or '1']:>9.3f}" for n in names)
-        lines.append(f"{name:<13} {s['mean']:>9.4f} {s['median']:>9.4f} {s['rms']:>9.4f} {s['max']:>9.4f} "
+        span = f" {s['rms_range'][0]:>10.4f}-{s['rms_range'][1]:<10.4f}" if ranges and "rms_range" in s else (
+            f" {'':>21}" if ranges else "")
+        lines.append(f"{name:<13} {s['mean']:>9.4f} {s['median']:>9.4f} {s['rms']:>9.4f}{span} {s['max']:>9.4f} "
                      f"{s['n']:>5}  {rms}  {e['orders'] or ''}")
+        if s.get("without_error"):
+            tail.append(f"{name}: {s['without_error']} point(s) have no error (seen by fewer than two cameras, in "
+                        "folds that could not be fitted, or not projectable by the model)")
         if s.get("outside_calibrated_region"):
             tail.append(f"{name}: {s['outside_calibrated_region']} of {s['n']} test point(s) lie outside the image "
                         "region the calibration points cover: the polynomial correction extrapolates there")
@@ -261,7 +270,8 @@ def format_report(result: dict) -> list[str]:
             tail.append(f"{name}: {len(rows)} point(s) above the outlier threshold "
                         f"{e['outliers']['threshold']:.4g}: row(s) {', '.join(map(str, rows[:12]))}"
                         f"{' ...' if len(rows) > 12 else ''}")
-    lines.append("(rms <camera>: in-sample reprojection RMS in px; for paper/improved in the corrected image)")
+    lines.append("(rms <camera>: in-sample reprojection RMS in px, in the observed image"
+                 + ("; held-out statistics of each point's error averaged over the draws" if ranges else "") + ")")
     return lines + tail
 
 

@@ -46,7 +46,9 @@ def test_stereo_leave_one_out_reports_every_method(tmp_path, small_csv, capsys):
     assert "leave-one-out" in text and "L 3/3, R 3/3" in text
     res = json.loads(out.read_text())
     assert res["format"] == "stereocal-calibration/1" and res["unit"] == "world"
-    assert res["evaluation"] == {"scheme": "leave-one-out", "folds": 26, "seed": 0}
+    assert res["evaluation"] == {"scheme": "leave-one-out", "folds": 26, "repeats": 1, "seed": 0,
+                                 "reason": "5 folds would leave fewer than 50 training points: leave-one-out instead"}
+    assert "note: 5 folds would leave fewer than 50 training points" in text
     for name in ("linear", "paper", "tsai", "opencv"):
         entry = res["methods"][name]
         s = entry["held_out"]
@@ -54,8 +56,6 @@ def test_stereo_leave_one_out_reports_every_method(tmp_path, small_csv, capsys):
         assert 0 < s["mean"] <= s["rms"] <= s["max"]
         assert len(entry["per_point"]) == 26 and max(entry["per_point"]) == pytest.approx(s["max"])
         assert set(entry["reprojection_rms_px"]) == {"L", "R"}
-    assert res["methods"]["paper"]["residual_space"] == "corrected image"
-    assert res["methods"]["opencv"]["residual_space"] == "image"
     # a DLT fitted by the linear model is not flagged against itself; the strong lens beats it everywhere else
     assert res["methods"]["linear"]["flags"] == [] and res["methods"]["opencv"]["flags"] == []
 
@@ -124,7 +124,7 @@ def test_one_camera_reports_pixels(tmp_path, capsys):
                          "--orders", 3, 3, "--folds", 5, "--json", out], capsys)
     assert code == 0 and "reprojection error" in text and ", px" in text
     res = json.loads(out.read_text())
-    assert res["unit"] == "px" and any("corrected image" in n for n in res["notes"])
+    assert res["unit"] == "px" and any("in the observed image for every method" in n for n in res["notes"])
     assert res["methods"]["paper"]["held_out"]["rms"] < 0.5 * res["methods"]["linear"]["held_out"]["rms"]
     code, _, err = run(["reconstruct", out, subset, "--method", "paper", "--out", tmp_path / "x.csv"], capsys)
     assert code == 2 and "single camera" in err
@@ -172,7 +172,8 @@ def test_folds_that_cannot_be_fitted_are_counted(tmp_path, capsys):
     code, text, _ = run(["calibrate", path, *SIZE, "--methods", "linear"], capsys)
     assert code == 0
     assert "linear: 2 of 12 folds could not be fitted" in text
-    assert "10  " in text.splitlines()[2]  # statistics over the 10 points that could be evaluated
+    row = next(line for line in text.splitlines() if line.startswith("linear "))
+    assert row.split()[5] == "10"  # statistics over the 10 points that could be evaluated
 
 
 def test_bom_and_empty_pixel_pairs_are_accepted(tmp_path, small_csv, capsys):

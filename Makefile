@@ -24,7 +24,7 @@ export OPENBLAS_CORETYPE := Haswell
 export NPY_DISABLE_CPU_FEATURES := X86_V4 AVX512_ICL AVX512_SPR
 endif
 
-.PHONY: reproduce test env bench lab full-mc corners clean html
+.PHONY: reproduce test env bench lab full-mc corners clean html findings
 
 $(STAMP): environment.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -45,6 +45,15 @@ test: $(STAMP)
 full-mc: $(STAMP)
 	STEREOCAL_FULL_MC=1 $(BIN)/python tools/run_notebooks.py --output-dir build/full_mc \
 		notebooks/06_where_it_works.ipynb notebooks/07_selection_and_variant.ipynb
+
+# The canonical results table data/findings.csv (and the per-seed, per-point and per-draw values
+# it rests on), then the same with master seed 1 (data/findings_master1.csv: which verdicts survive
+# a new draw), then the README's findings from the table. About 10 minutes on two cores.
+findings: $(STAMP)
+	$(BIN)/python tools/findings.py --master-seed 0
+	$(BIN)/python tools/findings.py --master-seed 1
+	$(BIN)/python tools/findings.py --compare 1
+	$(BIN)/python tools/findings.py --readme
 
 # Every checkerboard corner of the bailus stereo images -> data/real/bailus_shoot1/corners.csv
 # (committed; the notebooks read the CSV, they do not rerun the extraction).

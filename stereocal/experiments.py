@@ -228,18 +228,17 @@ def monte_carlo_seeds(default: int = 8, full: int = 50, env: str = "STEREOCAL_FU
 
 
 def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
-                   candidate_orders=(2, 3, 4), folds: int = 5, fresh_seed_offset: int = 100_000,
-                   **fit_opts) -> pd.DataFrame:
-    """How optimistic is the error of the points the orders were chosen on?
+                   candidate_orders=(2, 3, 4), folds: int = 5, **fit_opts) -> pd.DataFrame:
+    """How optimistic is each rule's estimate of the error of the orders it picks?
 
     For each seed and each rule (``"in-sample"``: the paper's rule, on the
     calibration points; ``"cv"``: 5-fold cross-validation), the orders are
     chosen and the rule's own estimate of their RMS 3-D error (mm) is recorded.
-    The same orders are then judged on fresh points: ``fresh`` is the same
-    world points observed again with new noise (the seed plus
-    ``fresh_seed_offset``), so ``gap = fresh - estimate`` is the optimism of
-    the estimate; ``best fresh`` is the best any combination does on the fresh
-    points (what a perfect rule would pick).
+    The same orders are then judged on held-out points: the scenario's test
+    points (the half-shifted grid between the calibration points, with noise of
+    their own, as notebooks 03 and 04 test), so ``gap = held_out - estimate`` is
+    the optimism of the estimate (> 0: optimistic); ``best held_out`` is the
+    best any combination does on those points (what a perfect rule would pick).
     """
     from .correction import PaperOptions
     from .sweep import ORDER_COLUMNS, cross_validate_orders, select_orders, sweep_orders
@@ -249,10 +248,9 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
         warnings.simplefilter("ignore")
         for seed in seeds:
             data = generate(replace(base, seed=int(seed)))
-            again = generate(replace(base, seed=int(seed) + fresh_seed_offset)).calibration
             size = data.scenario.image_size
             opts = dict(candidate_orders=candidate_orders, image_size=size, options=PaperOptions(**fit_opts))
-            fresh = sweep_orders(data.calibration, again, **opts).set_index(ORDER_COLUMNS)["rms_dist"]
+            held_out = sweep_orders(data.calibration, data.test, **opts).set_index(ORDER_COLUMNS)["rms_dist"]
             tables = {"in-sample": sweep_orders(data.calibration, **opts),
                       "cv": cross_validate_orders(data.calibration, folds=folds, seed=int(seed), **opts)}
             for rule, table in tables.items():
@@ -260,18 +258,18 @@ def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),
                 estimate = float(table.set_index(ORDER_COLUMNS).loc[orders, "rms_dist"])
                 rows.append({"seed": int(seed), "n_points": len(data.calibration), "rule": rule,
                              "orders": "/".join(map(str, orders)), "estimate": estimate,
-                             "fresh": float(fresh.loc[orders]), "best fresh": float(fresh.min())})
+                             "held_out": float(held_out.loc[orders]), "best held_out": float(held_out.min())})
     out = pd.DataFrame(rows)
-    out["gap"] = out["fresh"] - out["estimate"]
+    out["gap"] = out["held_out"] - out["estimate"]
     return out
 
 
 def summarise_selection_bias(bias: pd.DataFrame) -> pd.DataFrame:
-    """Mean estimate, fresh error and gap per calibration-set size and rule (:func:`selection_bias`)."""
-    t = bias.assign(picked_best=bias["fresh"] == bias["best fresh"])
-    out = t.groupby(["n_points", "rule"]).agg(estimate=("estimate", "mean"), fresh=("fresh", "mean"),
+    """Mean estimate, held-out error and gap per calibration-set size and rule (:func:`selection_bias`)."""
+    t = bias.assign(picked_best=bias["held_out"] == bias["best held_out"])
+    out = t.groupby(["n_points", "rule"]).agg(estimate=("estimate", "mean"), held_out=("held_out", "mean"),
                                                gap=("gap", "mean"), gap_sd=("gap", "std"),
                                                picked_best=("picked_best", "mean")).reset_index()
-    out["optimism (%)"] = 100 * out["gap"] / out["fresh"]
-    out["optimism sd (%)"] = 100 * out["gap_sd"] / out["fresh"]
+    out["optimism (%)"] = 100 * out["gap"] / out["held_out"]
+    out["optimism sd (%)"] = 100 * out["gap_sd"] / out["held_out"]
     return out

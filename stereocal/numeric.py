@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg.lapack
 
-__all__ = ["median_last_axis", "singular_values", "eigh_stack", "solve_stack"]
+__all__ = ["median_last_axis", "singular_values", "eigh_stack", "solve_stack", "at_most"]
 
 
 def median_last_axis(a) -> np.ndarray:
@@ -60,3 +60,12 @@ def solve_stack(N: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             singular[k] = True
             out[k] = np.nan
     return out, singular
+
+
+def at_most(value: float, bound: float) -> str:
+    """``"< 1e-10"`` when ``|value|`` is below ``bound``, else the value (``.1e``).
+
+    For round-off differences that a notebook prints: their last digits
+    depend on the processor's instructions, the bound does not.
+    """
+    return f"< {bound:.0e}" if abs(value) < bound else f"{value:.1e}"

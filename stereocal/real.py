@@ -14,12 +14,12 @@ import numpy as np
 import pandas as pd
 
 from .errors import DataFileError
-from .evaluation import paired_bootstrap
+from .verdict import compare_points, format_ratio, relation
 from .io import read_image, read_points_csv, study_path
 
 __all__ = ["RealDataSet", "REAL_DATA_SETS", "REAL_METHODS", "report_frame", "bootstrap_table", "level_splits",
            "dataset_table", "diagnostics_table", "held_out_reports", "ratio_table", "split_report", "residual_views",
-           "verdicts", "comparison"]
+           "in_sample_table", "verdicts", "comparison"]
 
 
 @dataclass(frozen=True)
@@ -85,18 +85,26 @@ def report_frame(result: dict, *, key: str = "held_out") -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("method")
 
 
-def bootstrap_table(result: dict, *, reference: str = "linear", n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
-    """Each method's held-out RMS error relative to ``reference`` on the same points, with a
-    95 % paired-bootstrap interval (:func:`~stereocal.evaluation.paired_bootstrap`)."""
+def bootstrap_table(result: dict, *, reference: str = "linear", seed: int = 0) -> pd.DataFrame:
+    """Each method's held-out RMS error relative to ``reference`` on the same points, with a 95 %
+    paired-bootstrap interval over the points, the ratio's range over the fold draws and the verdict
+    (:func:`~stereocal.verdict.compare_points`, the study's rule)."""
     methods = {k: e for k, e in result["methods"].items() if "error" not in e}
-    ref = np.array([np.nan if x is None else x for x in methods[reference]["per_point"]])
+    ref = methods[reference]
     rows = []
     for name, e in methods.items():
-        d = np.array([np.nan if x is None else x for x in e["per_point"]])
-        b = paired_bootstrap(d, ref, n_boot=n_boot, seed=seed)
-        rows.append({"method": name, f"rms / {reference}": b["ratio"], "95% low": b["low"], "95% high": b["high"],
-                     "n": b["n"]})
+        c = compare_points(_per_point(e), _per_point(ref), draws_a=_draw_rms(e), draws_b=_draw_rms(ref), seed=seed)
+        rows.append({"method": name, f"rms / {reference}": c.estimate, "95% low": c.low, "95% high": c.high,
+                     "draw low": c.draw_low, "draw high": c.draw_high, "verdict": c.verdict, "n": c.n})
     return pd.DataFrame(rows).set_index("method")
+
+
+def _per_point(entry: dict) -> np.ndarray:
+    return np.array([np.nan if x is None else x for x in entry["per_point"]], dtype=float)
+
+
+def _draw_rms(entry: dict):
+    return (entry.get("held_out") or {}).get("rms_by_draw")
 
 
 def level_splits(points, *, axis: int = 2) -> list[tuple[float, np.ndarray, np.ndarray]]:
@@ -141,11 +149,12 @@ def diagnostics_table(keys=None) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index(["data set", "camera"])
 
 
-def held_out_reports(keys, *, methods=REAL_METHODS, folds=None, progress: bool = False) -> dict:
-    """:func:`~stereocal.report.calibration_report` of every method on each data set.
+def held_out_reports(keys, *, methods=REAL_METHODS, folds=None, repeats=None, seed: int = 0,
+                     progress: bool = False) -> dict:
+    """:func:`~stereocal.report.calibration_report` of every method on each data set: the evaluation
+    the calibrate command runs (by default repeated 5-fold, 10 draws; leave-one-out for small sets).
 
-    ``folds``: a number for every set, or a dict ``key -> folds`` (None: the
-    default, leave-one-out up to 100 points).
+    ``folds``, ``repeats``: a number for every set, or a dict ``key -> number`` (None: the default).
     """
     import warnings
 
@@ -155,10 +164,11 @@ def held_out_reports(keys, *, methods=REAL_METHODS, folds=None, progress: bool =
     for key in keys:
         ds = REAL_DATA_SETS[key]
         k = folds.get(key) if isinstance(folds, dict) else folds
+        r = repeats.get(key) if isinstance(repeats, dict) else repeats
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             out[key] = calibration_report(ds.points(), image_size=ds.image_size, methods=methods, folds=k,
-                                          source=key)
+                                          repeats=r, seed=seed, source=key)
         if progress:
             print(f"{key}: {out[key]['evaluation']['scheme']} done", flush=True)
     return out
@@ -166,7 +176,7 @@ def held_out_reports(keys, *, methods=REAL_METHODS, folds=None, progress: bool =
 
 def ratio_table(reports: dict, *, reference: str = "linear", seed: int = 0) -> pd.DataFrame:
     """Long table: per data set and method, the held-out RMS (its unit), and the ratio to
-    ``reference`` with its 95 % paired-bootstrap interval."""
+    ``reference`` with its 95 % paired-bootstrap interval, its range over the fold draws and its verdict."""
     frames = []
     for key, result in reports.items():
         stats = report_frame(result)
@@ -174,7 +184,8 @@ def ratio_table(reports: dict, *, reference: str = "linear", seed: int = 0) -> p
         t = ratios.join(stats[["rms", "n"]].rename(columns={"n": "n_points"}))
         t["unit"] = "px" if result["unit"] == "px" else "mm"
         frames.append(t.reset_index().assign(**{"data set": key}))
-    cols = ["data set", "method", "rms", "unit", f"rms / {reference}", "95% low", "95% high", "n_points"]
+    cols = ["data set", "method", "rms", "unit", f"rms / {reference}", "95% low", "95% high", "draw low", "draw high",
+            "verdict", "n_points"]
     return pd.concat(frames, ignore_index=True)[cols]
 
 
@@ -223,25 +234,44 @@ def residual_views(key: str, methods=("linear", "paper"), *, points=None) -> lis
 
 def comparison(table: pd.DataFrame, method: str, reference: str) -> str:
     """``"paper worse than linear (RMS ratio 1.08, 95% interval 1.02-1.13)"`` from a
-    :func:`bootstrap_table` against ``reference``: "better" or "worse" when the interval excludes
-    1, "indistinguishable from" otherwise."""
+    :func:`bootstrap_table` against ``reference``, worded by the study's verdict rule
+    (:mod:`stereocal.verdict`): "better" or "worse" only when the interval excludes 1."""
     r = table.loc[method]
-    word = "better than" if r["95% high"] < 1 else "worse than" if r["95% low"] > 1 else "indistinguishable from"
-    return (f"{method} {word} {reference} (RMS ratio {r.iloc[0]:.2f}, 95% interval "
-            f"{r['95% low']:.2f}-{r['95% high']:.2f})")
+    return (f"{method} {relation(r['verdict'])} {reference} (RMS ratio "
+            f"{format_ratio(r.iloc[0], r['95% low'], r['95% high'])})")
 
 
-def verdicts(reports: dict) -> list[str]:
-    """One Markdown line per data set: the best linear-only method (paper or improved) and OpenCV
-    against the linear model, and the linear-only method against OpenCV, each with its interval."""
+def verdicts(reports: dict, methods=("paper", "improved")) -> list[str]:
+    """One Markdown line per data set: each of ``methods`` (fixed in advance, not picked by its
+    result) and OpenCV against the linear model, and each of ``methods`` against OpenCV."""
     lines = []
     for key, result in reports.items():
         vs_linear = bootstrap_table(result, reference="linear")
         vs_opencv = bootstrap_table(result, reference="opencv")
         stats = report_frame(result)
-        best = min(("paper", "improved"), key=lambda m: stats.loc[m, "rms"])
         unit = "px" if result["unit"] == "px" else "mm"
-        lines.append(f"- **{key}** (linear held-out RMS {stats.loc['linear', 'rms']:.3g} {unit}): "
-                     f"{comparison(vs_linear, best, 'linear')}; {comparison(vs_linear, 'opencv', 'linear')}; "
-                     f"{comparison(vs_opencv, best, 'opencv')}.")
+        parts = [comparison(vs_linear, m, "linear") for m in (*methods, "opencv")]
+        parts += [comparison(vs_opencv, m, "opencv") for m in methods]
+        lines.append(f"- **{key}** (linear held-out RMS {stats.loc['linear', 'rms']:.3g} {unit}): " + "; ".join(parts)
+                     + ".")
     return lines
+
+
+def in_sample_table(keys, *, methods=REAL_METHODS) -> pd.DataFrame:
+    """Every method fitted on all the points of each data set (the calibration a user keeps): its
+    in-sample reprojection RMS per camera (px, observed image), its orders and how many of the calibrate
+    command's flags it raises (:func:`~stereocal.report.calibration_report` with the points as their own
+    test set, so that nothing is cross-validated)."""
+    import warnings
+
+    from .report import calibration_report
+
+    frames = {}
+    for key in keys:
+        ds = REAL_DATA_SETS[key]
+        pts = ds.points()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = calibration_report(pts, image_size=ds.image_size, methods=methods, test=pts, source=key)
+        frames[key] = report_frame(result, key="test")[["in-sample rms per camera (px)", "orders", "flags"]]
+    return pd.concat(frames, names=["data set"])

@@ -259,3 +259,70 @@ def test_central_outlier_names_the_grossly_wrong_central_point(default_data):
     wrong[far] += [200.0, 0.0]
     assert central_outlier(world, wrong, central) is None
     assert central_outlier(world, image, central[:6]) is None  # no point can be left out of six
+
+
+def test_the_forward_projection_inverts_the_correction(default_data):
+    """project() solves u + delta(u) = M X: correcting its pixels gives M X back to 1e-9 px on every
+    calibration point, and on the true lens's own pixels it lands where the camera would observe them."""
+    d = default_data
+    model = fit_method("paper", d.calibration, image_size=d.scenario.image_size, orders=(4, 4, 4, 4))
+    for cam, truth, observed in zip(model.cameras, (d.left, d.right), d.calibration.pixels):
+        observed_model = cam.project(d.calibration.world)
+        assert np.isfinite(observed_model).all()
+        ideal = project(cam.M, d.calibration.world)
+        assert np.abs(cam.correct(observed_model) - ideal).max() < 1e-9
+        # first order: the observed-image residual is the corrected-image one through the correction's Jacobian
+        corrected_residual = cam.correct(observed) - ideal
+        J = cam.error_model.jacobian(observed_model)
+        predicted = np.linalg.solve(J, corrected_residual[:, :, None])[:, :, 0]
+        assert np.abs((observed - observed_model) - predicted).max() < 0.05 * np.abs(predicted).max()
+
+
+def test_the_forward_projection_refuses_where_the_correction_folds():
+    """A correction that folds the image (its Jacobian's determinant changes sign) has two observed
+    pixels for one ideal pixel there: project() gives NaN, not one of them."""
+    from stereocal.polynomial import AxisPolynomial, ErrorModel
+
+    sc = Scaling(0.0, 0.0, 1.0, 1.0)
+    exps = monomial_exponents(3, "tensor").tolist()
+    coef_u = np.zeros(16)
+    coef_u[exps.index([3, 0])] = -1.0  # delta_u = -u^3: u - u^3 folds at |u| = 1/sqrt(3)
+    model = ErrorModel(AxisPolynomial(3, "tensor", coef_u, sc, 1.0), AxisPolynomial(3, "tensor", np.zeros(16), sc, 1.0))
+    inside = np.array([[0.1, 0.0], [0.3, 0.2]])
+    u, ok = model.invert(model.correct(inside))
+    assert ok.all() and np.abs(u - inside).max() < 1e-12
+    beyond = np.array([[0.5, 0.0]])  # u - u^3 peaks at 0.385 for u = 0.577: 0.5 has no preimage
+    u, ok = model.invert(beyond)
+    assert not ok.any() and np.isnan(u).all()
+
+
+def test_the_outlier_test_needs_twice_as_many_equations_as_unknowns(default_data):
+    """With 11 central points, 10 remain when one is left out: 20 equations for the DLT's 11
+    unknowns, too few to tell one bad point from a poor fit (a clean file named a point with 9)."""
+    d = default_data
+    world, image = d.calibration.world, d.calibration.left
+    rng = np.random.default_rng(3)
+    for n, expect_test in ((11, False), (12, True)):
+        central = np.sort(rng.choice(len(world), n, replace=False))  # well spread: a camera without any one
+        wrong = image.copy()
+        wrong[central[0]] += [500.0, 0.0]
+        found = central_outlier(world, wrong, central)
+        assert (found is not None) == expect_test
+        if expect_test:
+            assert found[0] == 0
+
+
+def test_a_gross_central_error_is_found_when_the_others_are_nearly_a_plane(default_data):
+    """The points nearest the image centre of the block are nearly a face and a line: without the
+    wrong point they do not determine a camera, so the test completes them as step 1 would."""
+    d = default_data
+    world, image = d.calibration.world, d.calibration.left.copy()
+    centre = np.array(d.scenario.image_size) / 2
+    k = int(np.argmin(np.hypot(*(image + [500.0, 0.0] - centre).T)))
+    image[k] += [500.0, 0.0]
+    camera = fit_paper_camera(world, image, image_size=d.scenario.image_size, orders=(3, 2))
+    assert k in camera.central
+    others = np.setdiff1d(camera.central, [k])
+    assert dlt_conditioning(world[others], image[others]) < 1e-2  # ill-posed on their own
+    found = central_outlier(world, image, camera.central, center=centre)
+    assert found is not None and camera.central[found[0]] == k and found[2] < found[1] / 3

@@ -1,6 +1,7 @@
 import cv2
 import numpy as np
 import pytest
+import scipy.linalg.lapack
 from hypothesis import given, settings
 
 from stereocal.errors import DegenerateConfigurationError, IllConditionedError, InputError
@@ -200,3 +201,48 @@ def test_inverse_conditions_are_the_singular_value_ratios(default_data):
     fresh = dlt_normal_equations(world[sub], uv[sub][None])
     assert np.allclose(fresh.inverse_conditions(), own.inverse_conditions(), rtol=1e-10, atol=0)
     assert same_up_to_scale(own.solve("normalized")[0], fresh.solve("normalized")[0]) < 1e-12
+
+
+def test_the_m34_refit_of_exact_data_is_the_camera(pinhole_data, monkeypatch):
+    """Without noise or lens every equation of eq. (5) holds exactly, so the normal matrix is singular
+    up to round-off, and LU meets an exactly zero pivot on some subsets (here, of the first n points
+    for some n; which ones depends on the last bits): every refit is the true camera, through the LU
+    solution or, where the pivot is zero, the null vector; forced onto the null-vector branch, the
+    same. A noisy set keeps the LU solution bit for bit."""
+    import stereocal.linear as linear
+    from stereocal.linear import dlt_normal_equations, refit_dlt
+    from stereocal.numeric import solve_stack
+
+    d = pinhole_data
+    world, uv = d.calibration.world, d.calibration.left
+    for n in range(600, len(world), 7):
+        M = refit_dlt(world[:n], uv[:n][None], formulation="m34")[0]
+        assert same_up_to_scale(M, d.left.M) < 1e-9
+    monkeypatch.setattr(linear, "solve_stack", lambda N, b: (np.full(N.shape[:2], np.nan), np.ones(len(N), bool)))
+    assert same_up_to_scale(refit_dlt(world, uv[None], formulation="m34")[0], d.left.M) < 1e-9
+    monkeypatch.undo()
+    noisy = uv + np.random.default_rng(0).normal(0, 0.3, uv.shape)
+    eq = dlt_normal_equations(world, noisy[None])
+    c = np.zeros(12)
+    c[8:12] = eq.Tw[:, 3]
+    y, singular = solve_stack(eq.normal, c)
+    assert not singular.any()
+    assert np.array_equal(y[0], scipy.linalg.lapack.dgesv(eq.normal[0], c)[2])
+
+
+def test_the_paper_method_calibrates_exact_points_behind_a_camera():
+    """A third of the points behind the cameras, no noise: every fold of a 10-fold evaluation fits
+    (it failed with 'Singular matrix'), and reconstructs the held-out points exactly."""
+    from stereocal.evaluation import held_out_errors
+    from stereocal.methods import method_fitter
+    from stereocal.points import MultiViewPoints
+    from stereocal.scene import paper_rig
+    from stereocal.camera import Distortion
+
+    left, right = paper_rig(Distortion(), Distortion())
+    world = np.random.default_rng(0).uniform(0, 200, (300, 3))
+    world[:100] = 2 * left.center - world[:100]
+    pts = MultiViewPoints(world, left.project(world), right.project(world))
+    result = held_out_errors(method_fitter("paper", image_size=(3026, 2166)), pts, folds=10, repeats=1)
+    assert result.failed == ()
+    assert np.nanmax(result.distances) < 1e-6

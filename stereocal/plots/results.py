@@ -114,32 +114,37 @@ def plot_interval_ranking(table, *, value: str, low: str, high: str, xlabel: str
     return ax
 
 
-def plot_scan(summary, *, xlabel, title, ylabel="3-D error (mm): median over seeds", logy=False, ax=None,
-              band: bool = True, floor: str = "oracle"):
-    """Median over seeds of a statistic against a parameter, per method, with the band of
-    the interquartile range over seeds (the spread of single runs; robust to a skewed few).
+def plot_scan(summary, *, xlabel, title, ylabel="mean 3-D error (mm): mean over seeds, 95% interval", logy=False,
+              ax=None, band: bool = True, floor: str = "oracle", center: str = "mean", low: str = "low",
+              high: str = "high", labels: dict | None = None):
+    """A statistic over seeds against a parameter, per method, with its interval.
 
-    ``summary`` is :func:`stereocal.experiments.summarise_scan` output (``value``,
-    ``method``, ``median``, ``q25``, ``q75``, ...). The ``floor`` method is drawn as a
-    wide dashed line under the others, so that a method on the floor (OpenCV's hollow
-    markers) stays visible on top of it. No sideways shift: on a steep curve it would
-    misplace a method against the floor.
+    ``summary`` has columns ``value``, ``method`` and ``center``, ``low``, ``high``
+    (by default the mean over seeds and its 95 % bootstrap interval,
+    :func:`stereocal.findings.seed_summary`; or a median and its interquartile
+    range, ``center="median", low="q25", high="q75"``, from
+    :func:`stereocal.experiments.summarise_scan`). The ``floor`` method is drawn as
+    a wide dashed line under the others, so that a method on the floor (OpenCV's
+    hollow markers) stays visible on top of it. No sideways shift: on a steep
+    curve it would misplace a method against the floor. ``labels`` renames methods
+    in the legend.
     """
     ax = ax or plt.subplots(figsize=(7.5, 4.5))[1]
     for method, g in summary.groupby("method", sort=False):
         color, marker, label = _style(method)
+        label = (labels or {}).get(method, label)
         x = pd.to_numeric(g["value"])
         if method == floor:
-            ax.plot(x, g["median"], color=color, ls="--", lw=3.0, alpha=0.8, label=f"{method}: the noise floor", zorder=1)
+            ax.plot(x, g[center], color=color, ls="--", lw=3.0, alpha=0.8, label=f"{label}: the noise floor", zorder=1)
         else:
-            ax.plot(x, g["median"], marker=marker, ms=5, color=color, label=label, zorder=3,
+            ax.plot(x, g[center], marker=marker, ms=5, color=color, label=label, zorder=3,
                     mfc="none" if method == "opencv" else color, mew=1.3)
-        if band and g["q25"].notna().any():
-            lo = np.maximum(g["q25"], g["median"] * 1e-3)
+        if band and g[low].notna().any():
+            lo = np.maximum(g[low], g[center] * 1e-3)
             if method == floor:
-                ax.fill_between(x, lo, g["q75"], color=color, alpha=0.12, lw=0)
+                ax.fill_between(x, lo, g[high], color=color, alpha=0.12, lw=0)
             else:
-                ax.errorbar(x, g["median"], yerr=[g["median"] - lo, g["q75"] - g["median"]], fmt="none",
+                ax.errorbar(x, g[center], yerr=[g[center] - lo, g[high] - g[center]], fmt="none",
                             ecolor=color, capsize=2.5, lw=1, zorder=2)
     if logy:
         ax.set_yscale("log")
@@ -187,31 +192,41 @@ def plot_fig4_readings(table, *, paper_mean: float, paper_range: tuple[float, fl
     return fig
 
 
-def plot_ratio_intervals(table, *, reference: str = "linear", title: str, ax=None):
-    """Held-out RMS of each method relative to ``reference``, per data set, with its 95 % interval.
+def plot_ratio_intervals(table, *, reference: str = "linear", title: str):
+    """Held-out RMS of each method relative to ``reference``: one small panel per data set, the
+    methods named on its axis, each with its 95 % paired-bootstrap interval (thick) and, where the
+    folds were drawn several times, the ratio's range over the draws (thin).
 
-    ``table`` is :func:`stereocal.real.ratio_table` output. One row of the
-    figure per data set, one marker per method (colour and shape).
+    ``table`` has columns ``data set, method, rms / <reference>, 95% low, 95% high`` and
+    optionally ``draw low, draw high`` (:func:`stereocal.findings.held_out_table`,
+    :func:`stereocal.real.ratio_table`). Returns the figure.
     """
     col = f"rms / {reference}"
     sets = list(dict.fromkeys(table["data set"]))
+    table = table[table["method"] != reference]
     methods = list(dict.fromkeys(table["method"]))
-    ax = ax or plt.subplots(figsize=(8.5, 1.1 + 0.75 * len(sets)))[1]
-    offsets = np.linspace(-0.32, 0.32, len(methods))
-    for off, m in zip(offsets, methods):
-        t = table[table["method"] == m].set_index("data set").reindex(sets)
-        y = np.arange(len(sets)) + off
-        ax.errorbar(t[col], y, xerr=[t[col] - t["95% low"], t["95% high"] - t[col]], fmt=METHOD_MARKERS.get(m, "o"),
-                    color=METHOD_COLORS.get(m), ms=5, capsize=2, lw=1, label=METHOD_LABELS.get(m, m))
-    ax.axvline(1.0, color="k", lw=0.8)
-    ax.set_xscale("log")
-    ax.xaxis.set_major_formatter(mpl.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
-    ax.set_yticks(range(len(sets)), sets)
-    ax.invert_yaxis()
-    ax.set_xlabel(f"held-out RMS error / {METHOD_LABELS.get(reference, reference)}'s (log scale; < 1 is better)")
-    ax.set_title(title)
-    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.25 - 0.05 * len(sets) ** 0), frameon=False)
-    return ax
+    fig, axes = plt.subplots(1, len(sets), figsize=(3.2 * len(sets), 0.9 + 0.36 * len(methods)), sharey=True)
+    for ax, key in zip(np.atleast_1d(axes), sets):
+        t = table[table["data set"] == key].set_index("method").reindex(methods)
+        y = np.arange(len(methods))
+        if {"draw low", "draw high"} <= set(t.columns) and t["draw low"].notna().any():
+            ax.hlines(y, t["draw low"], t["draw high"], color="#999999", lw=1, zorder=1)
+        for i, m in enumerate(methods):
+            if np.isnan(t.loc[m, col]):
+                continue
+            ax.errorbar(t.loc[m, col], i, xerr=[[t.loc[m, col] - t.loc[m, "95% low"]], [t.loc[m, "95% high"] - t.loc[m, col]]],
+                        fmt=METHOD_MARKERS.get(m, "o"), color=METHOD_COLORS.get(m), ms=5, capsize=2, lw=2, zorder=2)
+        ax.axvline(1.0, color="k", lw=0.8)
+        ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(mpl.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
+        ax.set_title(key, fontsize=10)
+        ax.set_yticks(range(len(methods)), [METHOD_LABELS.get(m, m) for m in methods])
+    np.atleast_1d(axes)[0].invert_yaxis()
+    fig.supxlabel(f"held-out RMS error / {METHOD_LABELS.get(reference, reference)}'s (log scale; < 1: smaller error); "
+                  "thick: 95% interval over points, thin: range over fold draws", fontsize=9)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
 
 
 def plot_ratio_heatmap(table, *, label: str, title: str, vmin: float, vmax: float, log: bool = False, ax=None):

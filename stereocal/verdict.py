@@ -1,0 +1,119 @@
+"""The study's one rule for saying that a method is better or worse than another.
+
+A comparison is a ratio of two error statistics measured on the same draws
+(the same seeds of a synthetic rig, or the same points of a real data set),
+with a 95 % paired-bootstrap interval. The ratio's verdict is ``"lower"`` when
+the whole interval lies below 1 (the first method's error is smaller: it is
+better), ``"higher"`` when it lies above 1, and ``"indistinguishable"``
+otherwise. No sentence of the study says "better" or "worse" on any other basis.
+
+* Synthetic rigs: the ratio of the two methods' **mean** errors over seeds
+  (each seed's error is the mean 3-D distance of its test points), the seeds
+  resampled with replacement, the same seeds for both (:func:`compare_seeds`).
+* Real data: the ratio of the **RMS** held-out errors over points, each point's
+  error averaged over the fold draws (:attr:`~stereocal.evaluation.HeldOut.distances`),
+  the points resampled (:func:`compare_points`); the ratio's range over the
+  fold draws is kept beside it, because one draw of the folds is one sample too.
+
+The bootstrap is :func:`~stereocal.evaluation.paired_bootstrap`, from an
+explicit seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .evaluation import paired_bootstrap
+
+__all__ = ["VERDICTS", "N_BOOT", "Comparison", "verdict_of", "compare_seeds", "compare_points", "mean_over_seeds",
+           "relation", "format_ratio"]
+
+VERDICTS = ("lower", "higher", "indistinguishable")
+#: Bootstrap resamples of every comparison.
+N_BOOT = 10_000
+
+
+def verdict_of(low: float, high: float) -> str:
+    """``"lower"`` if ``high < 1``, ``"higher"`` if ``low > 1``, else ``"indistinguishable"``."""
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return "indistinguishable"
+    return "lower" if high < 1 else "higher" if low > 1 else "indistinguishable"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A ratio (or a plain mean, ``ratio=False``) with its 95 % interval and what it rests on.
+
+    ``n`` counts the resampled units (seeds, or points); ``draw_low`` and
+    ``draw_high`` are the ratio's range over fold draws (NaN where there are none).
+    """
+
+    estimate: float
+    low: float
+    high: float
+    n: int
+    statistic: str
+    ratio: bool = True
+    draw_low: float = math.nan
+    draw_high: float = math.nan
+
+    @property
+    def verdict(self) -> str:
+        """:func:`verdict_of` for a ratio; empty for a plain measurement."""
+        return verdict_of(self.low, self.high) if self.ratio else ""
+
+
+def _paired(a, b, what: str):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape or a.ndim != 1:
+        raise InputError(f"{what}: expected two 1-D arrays of the same length, got shapes {a.shape} and {b.shape}")
+    return a, b
+
+
+def compare_seeds(a, b, *, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
+    """Ratio of the mean of ``a`` to the mean of ``b`` over seeds (per-seed errors of two methods,
+    NaN where a method failed), with a paired bootstrap over the seeds."""
+    a, b = _paired(a, b, "compare_seeds")
+    r = paired_bootstrap(a, b, n_boot=n_boot, seed=seed, stat="mean")
+    return Comparison(r["ratio"], r["low"], r["high"], r["n"], "ratio of mean errors over seeds")
+
+
+def compare_points(a, b, *, draws_a=None, draws_b=None, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
+    """Ratio of the RMS of ``a`` to that of ``b`` (per-point errors on the same points), with a paired
+    bootstrap over the points and, given the RMS of each fold draw of both, the ratio's range over draws."""
+    a, b = _paired(a, b, "compare_points")
+    r = paired_bootstrap(a, b, n_boot=n_boot, seed=seed, stat="rms")
+    lo = hi = math.nan
+    if draws_a is not None and len(draws_a) > 1:
+        per_draw = np.asarray(draws_a, dtype=float) / np.asarray(draws_b, dtype=float)
+        lo, hi = float(np.nanmin(per_draw)), float(np.nanmax(per_draw))
+    return Comparison(r["ratio"], r["low"], r["high"], r["n"], "ratio of RMS held-out errors over points",
+                      draw_low=lo, draw_high=hi)
+
+
+def mean_over_seeds(x, *, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
+    """The mean of a per-seed quantity with a 95 % bootstrap interval over the seeds (no verdict)."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) < 2:
+        raise InputError("mean_over_seeds: needs at least two finite values")
+    idx = np.random.default_rng(seed).integers(0, len(x), size=(n_boot, len(x)))
+    lo, hi = np.percentile(x[idx].mean(axis=1), [2.5, 97.5])
+    return Comparison(float(x.mean()), float(lo), float(hi), int(len(x)), "mean over seeds", ratio=False)
+
+
+def relation(verdict: str, lower: str = "better than", higher: str = "worse than",
+             same: str = "indistinguishable from") -> str:
+    """The words for a verdict: ``lower`` when the first error is smaller, ``higher``, ``same``."""
+    if verdict not in VERDICTS:
+        raise InputError(f"verdict: expected one of {VERDICTS}, got {verdict!r}")
+    return {"lower": lower, "higher": higher, "indistinguishable": same}[verdict]
+
+
+def format_ratio(estimate: float, low: float, high: float, digits: int = 2) -> str:
+    """``"0.42 (95% interval 0.32-0.55)"``."""
+    return f"{estimate:.{digits}f} (95% interval {low:.{digits}f}-{high:.{digits}f})"

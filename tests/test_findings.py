@@ -1,0 +1,130 @@
+"""The canonical results table: what it holds, that it follows from its runs, that a rerun reproduces
+its runs, that the README's findings are rendered from it, and that a reseeded run keeps every verdict
+the README states."""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from stereocal.findings import (ROW_COLUMNS, compute_rows, load, load_runs, render, row_specs, run_all, seeds_of,
+                                stated_ids, statements_markdown)
+from stereocal.findings.text import field_ids
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def table():
+    return load()
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return load_runs()
+
+
+def test_the_table_has_its_columns_and_enough_draws(table):
+    """Every row names its finding, quantity, setting, statistic and scheme; seeds rows rest on at least
+    20 seeds, repeated k-fold rows on at least 10 fold draws; a verdict only where a ratio is judged."""
+    assert list(table.reset_index().columns) == ROW_COLUMNS
+    assert set(table["scheme"]) <= {"seeds", "repeated k-fold", "loo", "fixed split"}
+    assert (table.loc[table["scheme"] == "seeds", "n"] >= 20).all()
+    assert (table.loc[table["scheme"] == "repeated k-fold", "n"] >= 10).all()
+    assert (table.loc[table["scheme"].isin(["loo", "fixed split"]), "n"] >= 10).all()  # points
+    judged = table["verdict"] != ""
+    assert set(table.loc[judged, "verdict"]) <= {"lower", "higher", "indistinguishable"}
+    assert (table["low"] <= table["estimate"]).all() and (table["estimate"] <= table["high"]).all()
+    ratio = table.loc[judged]
+    assert (ratio.loc[ratio["verdict"] == "lower", "high"] < 1).all()
+    assert (ratio.loc[ratio["verdict"] == "higher", "low"] > 1).all()
+    assert list(table.index) == [s.id for s in row_specs()]
+
+
+def test_the_rows_follow_from_the_committed_runs(table, runs):
+    """Recomputing every row from the committed per-seed, per-point and per-draw values gives the table."""
+    again = compute_rows(runs).set_index("id")
+    numbers = ["estimate", "low", "high", "n", "draw_low", "draw_high", "n_points"]
+    assert np.allclose(again[numbers].to_numpy(float), table[numbers].to_numpy(float), rtol=1e-9, equal_nan=True)
+    assert (again["verdict"].fillna("") == table["verdict"]).all()
+
+
+def test_a_rerun_reproduces_the_committed_runs(runs, table):
+    """Three seeds of a few synthetic settings, rerun, give the committed per-seed errors, and their small
+    estimates fall inside the committed 30-seed intervals (a change of the method that moves the results
+    fails here before it reaches the table)."""
+    keys = ["fig4", "lens-0.2", "off-20"]
+    fresh = run_all(0, n_seeds=3, synthetic=keys, selection=[], real=[], jobs=1)["seeds"]
+    committed = runs["seeds"]
+    merged = fresh.merge(committed, on=["setting", "seed", "method", "statistic"], suffixes=("", "_committed"))
+    assert len(merged) == len(fresh) > 0
+    assert np.allclose(merged["value"], merged["value_committed"], rtol=1e-6, atol=1e-9, equal_nan=True)
+    small = compute_rows({"seeds": fresh}, [s for s in row_specs() if s.setting in keys and s.b is not None])
+    for _, row in small.iterrows():
+        if row["id"] in ("lens-0.2:paper/tsai", "off-20:paper/linear", "fig4:paper/oracle"):
+            committed_row = table.loc[row["id"]]
+            assert committed_row["low"] <= row["estimate"] <= committed_row["high"], row["id"]
+
+
+def test_the_real_runs_are_what_calibrate_computes(runs):
+    """bailus's 26 labelled corners (leave-one-out: no fold draw to vary): a rerun of the calibrate
+    command's evaluation gives the committed per-point errors of every method."""
+    from stereocal.findings.runs import real_records
+
+    points, _ = real_records("real-bailus", 0)
+    fresh = pd.DataFrame(points)
+    committed = runs["points"][runs["points"]["setting"] == "real-bailus"]
+    merged = fresh.merge(committed, on=["setting", "point", "method"], suffixes=("", "_committed"))
+    assert len(merged) == len(committed) == 26 * 8
+    assert np.allclose(merged["value"], merged["value_committed"], rtol=1e-6)
+
+
+def test_seeds_of_master_seeds_are_disjoint():
+    assert set(seeds_of(0)).isdisjoint(seeds_of(1)) and len(seeds_of(0)) == 30
+
+
+def test_the_readme_findings_are_rendered_from_the_table(table):
+    """The README's "What the study found" is the statements rendered from data/findings.csv
+    (python tools/findings.py --readme writes it)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"<!-- findings: begin[^>]*-->\n(.*?)\n<!-- findings: end -->", readme, flags=re.S)
+    assert block is not None
+    assert block.group(1) == statements_markdown(table)
+
+
+def test_every_stated_row_keeps_its_verdict_in_a_reseeded_run(table):
+    """make findings with master seed 1 (other seeds, other fold draws): every row the statements cite has
+    the same verdict (the note of the findings issue gives how many rows changed anywhere)."""
+    other = load(1)
+    stated = sorted(stated_ids())
+    assert stated and set(stated) <= set(table.index)
+    changed = [rid for rid in stated if table.loc[rid, "verdict"] != other.loc[rid, "verdict"]]
+    assert changed == []
+
+
+def test_the_renderer_fills_numbers_and_words_from_rows(table):
+    rid = "lens-0:paper/linear"
+    row = table.loc[rid]
+    text = render("{e:" + rid + "} {r:" + rid + ";.3f} {v:" + rid + "|less|more|same} {n:" + rid + "}", table)
+    words = {"lower": "less", "higher": "more", "indistinguishable": "same"}[row["verdict"]]
+    assert text == (f"{row['estimate']:.2f} {row['estimate']:.3f} [{row['low']:.3f}, {row['high']:.3f}] {words} "
+                    f"{int(row['n'])}")
+    assert field_ids("{v:a:b|x|y|z} and {r:c:d;.1f}") == ["a:b", "c:d"]
+    with pytest.raises(Exception, match="no row"):
+        render("{e:nothing:here}", table)
+
+
+def test_the_findings_tool_compares_master_seeds(capsys):
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        import findings as tool
+    finally:
+        sys.path.pop(0)
+    assert tool.compare(1) == 0
+    out = capsys.readouterr().out
+    assert re.match(r"\d+ of \d+ rows change verdict between master seeds 0 and 1; 0 of the \d+ stated rows", out)

@@ -24,7 +24,7 @@ export OPENBLAS_CORETYPE := Haswell
 export NPY_DISABLE_CPU_FEATURES := X86_V4 AVX512_ICL AVX512_SPR
 endif
 
-.PHONY: reproduce test env bench lab full-mc corners clean html findings
+.PHONY: reproduce test env bench lab corners clean html findings
 
 $(STAMP): environment.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -39,12 +39,6 @@ reproduce: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks --nbval -p no:cacheprovider
-
-# The Monte Carlo notebooks with 50 seeds per setting (several minutes). Tables
-# and figures get a _full suffix; the executed notebooks go to build/full_mc/.
-full-mc: $(STAMP)
-	STEREOCAL_FULL_MC=1 $(BIN)/python tools/run_notebooks.py --output-dir build/full_mc \
-		notebooks/06_where_it_works.ipynb notebooks/07_selection_and_variant.ipynb
 
 # The canonical results table data/findings.csv (and the per-seed, per-point and per-draw values
 # it rests on), then the same with master seed 1 (data/findings_master1.csv: which verdicts survive

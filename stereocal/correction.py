@@ -328,10 +328,9 @@ def central_outlier(world, image, central, *, center=None, factor: float = CENTR
         others = np.delete(every, k)
         idx = completed(others)
         try:
-            M = fit_dlt(world[idx], image[idx])
-        except (StereocalError, np.linalg.LinAlgError):  # the others alone do not determine a camera
-            continue
-        without = float(np.median(residuals(M, others)))
+            without = float(np.median(residuals(fit_dlt(world[idx], image[idx]), others)))
+        except (StereocalError, np.linalg.LinAlgError):  # the others do not determine a camera (or put a
+            continue                                     # point on its focal plane): no evidence either way
         with_it = float(np.median(with_all[others]))
         if without * factor <= with_it and (best is None or without / with_it < best[2] / best[1]):
             best = (int(k), with_it, without)

@@ -15,7 +15,6 @@ from typing import Callable
 
 import numpy as np
 
-from .camera import project
 from .errors import ConvergenceError, InputError, StereocalError
 from .numeric import median_last_axis
 

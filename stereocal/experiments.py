@@ -21,7 +21,7 @@ from .evaluation import error_statistics
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "scan_options", "extrapolation_split",
            "off_surface_split", "scan_transform",
-           "monte_carlo_seeds", "monte_carlo_tag", "selection_bias", "summarise_selection_bias", "fig4_readings"]
+           "selection_bias", "summarise_selection_bias", "fig4_readings"]
 
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
@@ -209,22 +209,6 @@ def fig4_readings(factors: Sequence[float], *, base: Scenario = Scenario(n_test=
                      "A: normalised DLT (mm)": a_norm, "B: signed mean, central DLT (mm)": b,
                      "B: share too large": share, "B: 5th percentile (mm)": p5, "B: 95th percentile (mm)": p95})
     return pd.DataFrame(rows).set_index("lens factor")
-
-
-def monte_carlo_tag(env: str = "STEREOCAL_FULL_MC") -> str:
-    """Suffix for the tables and figures of a full Monte Carlo run (``"_full"``), else ``""``,
-    so that a full run never overwrites the default run's tracked files."""
-    import os
-
-    return "_full" if os.environ.get(env) == "1" else ""
-
-
-def monte_carlo_seeds(default: int = 8, full: int = 50, env: str = "STEREOCAL_FULL_MC") -> range:
-    """Seeds of a Monte Carlo run: ``default`` of them, or ``full`` if the environment
-    variable ``env`` is set to 1 (the documented switch for the full run)."""
-    import os
-
-    return range(full if os.environ.get(env) == "1" else default)
 
 
 def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),

@@ -94,10 +94,13 @@ def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points, siz
             flag = _central_outlier(model.cameras[c], points, c, sizes[c])
             flags += [flag] if flag else []
         rms = entry["reprojection_rms_px"][d["camera"]]
-        if rms > d["rms_px"] * (1 + _WORSE_THAN_DLT):
-            flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
-                         f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg (a tilted "
-                         "sensor or a view through a window, which this lens model cannot represent)")
+        if not rms > d["rms_px"] * (1 + _WORSE_THAN_DLT):
+            continue
+        why = ("the correction makes the points consistent with the camera of its first step, fitted to the central "
+               "points only (too few or too clustered, or a gross error among them)" if name in ("paper", "improved")
+               else "a tilted sensor or a view through a window, which this lens model cannot represent")
+        flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
+                     f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg ({why})")
     return flags
 
 

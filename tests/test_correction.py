@@ -326,3 +326,29 @@ def test_a_gross_central_error_is_found_when_the_others_are_nearly_a_plane(defau
     assert dlt_conditioning(world[others], image[others]) < 1e-2  # ill-posed on their own
     found = central_outlier(world, image, camera.central, center=centre)
     assert found is not None and camera.central[found[0]] == k and found[2] < found[1] / 3
+
+
+def test_the_outlier_test_skips_a_left_out_fit_that_puts_a_point_on_its_focal_plane(monkeypatch, default_data):
+    """A leave-one-out DLT that cannot project one of the others (Zc = 0) is no evidence either way:
+    the test goes on with the other points instead of failing the whole report."""
+    import stereocal.correction as correction
+    from stereocal.errors import InputError as Refused
+
+    d = default_data
+    world, image = d.calibration.world, d.calibration.left
+    rng = np.random.default_rng(3)
+    central = np.sort(rng.choice(len(world), 14, replace=False))
+    wrong = image.copy()
+    wrong[central[0]] += [500.0, 0.0]
+    calls = {"n": 0}
+    real_project = correction.project
+
+    def failing_once(M, W):
+        calls["n"] += 1
+        if calls["n"] == 3:  # the second left-out fit
+            raise Refused("world: a point lies in the focal plane of the camera (Zc = 0)")
+        return real_project(M, W)
+
+    monkeypatch.setattr(correction, "project", failing_once)
+    found = central_outlier(world, wrong, central)
+    assert found is not None and found[0] == 0

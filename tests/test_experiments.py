@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from stereocal.experiments import (evaluate_methods, extrapolation_split, monte_carlo_seeds, off_surface_split,
+from stereocal.experiments import (evaluate_methods, extrapolation_split, off_surface_split,
                                    scan, scenario_with, selection_bias, summarise_scan)
 from stereocal.scene import Scenario, generate
 
@@ -51,13 +51,6 @@ def test_the_paper_rule_is_optimistic_on_small_sets():
     paper = out[out["rule"] == "in-sample"]
     assert (paper["n_points"] == 90).all()
     assert paper["gap"].mean() > 0.02  # mm; measured about 0.07 (notebook 07)
-
-
-def test_monte_carlo_switch(monkeypatch):
-    monkeypatch.delenv("STEREOCAL_FULL_MC", raising=False)
-    assert len(monte_carlo_seeds(default=3, full=50)) == 3
-    monkeypatch.setenv("STEREOCAL_FULL_MC", "1")
-    assert len(monte_carlo_seeds(default=3, full=50)) == 50
 
 
 def test_headline_numbers_of_the_default_scenario(all_test_points):

@@ -55,20 +55,23 @@ def test_the_rows_follow_from_the_committed_runs(table, runs):
 
 
 def test_a_rerun_reproduces_the_committed_runs(runs, table):
-    """Three seeds of a few synthetic settings, rerun, give the committed per-seed errors, and their small
-    estimates fall inside the committed 30-seed intervals (a change of the method that moves the results
-    fails here before it reaches the table)."""
+    """Three seeds of a few synthetic settings, rerun, give the committed per-seed errors; with them in
+    place of the committed ones, the rows come out as committed. (A 3-seed estimate need not lie inside
+    the 30-seed interval: a bootstrap over 3 seeds underestimates the spread, and 9 of these 40 rows
+    would fall outside. What the rerun can promise is that the table is what the code computes.)"""
     keys = ["fig4", "lens-0.2", "off-20"]
     fresh = run_all(0, n_seeds=3, synthetic=keys, selection=[], real=[], jobs=1)["seeds"]
     committed = runs["seeds"]
-    merged = fresh.merge(committed, on=["setting", "seed", "method", "statistic"], suffixes=("", "_committed"))
+    key = ["setting", "seed", "method", "statistic"]
+    merged = fresh.merge(committed, on=key, suffixes=("", "_committed"))
     assert len(merged) == len(fresh) > 0
     assert np.allclose(merged["value"], merged["value_committed"], rtol=1e-6, atol=1e-9, equal_nan=True)
-    small = compute_rows({"seeds": fresh}, [s for s in row_specs() if s.setting in keys and s.b is not None])
-    for _, row in small.iterrows():
-        if row["id"] in ("lens-0.2:paper/tsai", "off-20:paper/linear", "fig4:paper/oracle"):
-            committed_row = table.loc[row["id"]]
-            assert committed_row["low"] <= row["estimate"] <= committed_row["high"], row["id"]
+    replaced = pd.concat([fresh, committed]).drop_duplicates(subset=key, keep="first")
+    specs = [s for s in row_specs() if s.setting in keys]
+    again = compute_rows({"seeds": replaced}, specs).set_index("id")
+    numbers = ["estimate", "low", "high"]
+    assert np.allclose(again[numbers].to_numpy(float), table.loc[again.index, numbers].to_numpy(float), rtol=1e-5)
+    assert (again["verdict"].fillna("") == table.loc[again.index, "verdict"]).all()
 
 
 def test_the_real_runs_are_what_calibrate_computes(runs):
@@ -128,3 +131,35 @@ def test_the_findings_tool_compares_master_seeds(capsys):
     assert tool.compare(1) == 0
     out = capsys.readouterr().out
     assert re.match(r"\d+ of \d+ rows change verdict between master seeds 0 and 1; 0 of the \d+ stated rows", out)
+
+
+@pytest.mark.parametrize("key, image_size", [("bailus_dense", (3000, 3000)), ("myptv", (1280, 1024))])
+def test_calibrate_with_its_defaults_prints_the_held_out_rms_of_the_table(key, image_size, runs, capsys):
+    """The command line and notebook 10 evaluate a file the same way: calibrate's default evaluation
+    (5 folds drawn 10 times) prints, for every default method, the held-out RMS of data/findings_points.csv."""
+    from stereocal.cli import main
+    from stereocal.real import REAL_DATA_SETS
+
+    ds = REAL_DATA_SETS[key]
+    assert main(["calibrate", str(ds.path(ds.csv)), "--image-size", *map(str, image_size)]) == 0
+    out = capsys.readouterr().out
+    assert "5-fold x 10" in out
+    points = runs["points"][runs["points"]["setting"] == f"real-{key}"]
+    for method in ("linear", "paper", "tsai", "opencv"):
+        line = next(row for row in out.splitlines() if row.startswith(f"{method} "))
+        printed = float(line.split()[3])
+        values = points.loc[points["method"] == method, "value"].to_numpy()
+        assert printed == pytest.approx(np.sqrt(np.nanmean(values ** 2)), abs=6e-5), method
+
+
+def test_every_verdict_a_notebook_states_survives_a_reseeded_run(table):
+    """Each direction a notebook renders from a row ({v:ROW|...} fields in its code) is that row's verdict
+    in the run with master seed 1 too, or the sentence says it is not robust."""
+    import json
+
+    other = load(1)
+    field = re.compile(r"\{v:([^{}|;\s]+)\|")
+    for path in sorted((ROOT / "notebooks").glob("[0-9]*.ipynb")) + sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb")):
+        code = "".join("".join(c["source"]) for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code")
+        for rid in field.findall(code):
+            assert table.loc[rid, "verdict"] == other.loc[rid, "verdict"], f"{path.name}: {rid}"

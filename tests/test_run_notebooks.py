@@ -20,8 +20,7 @@ def test_the_plan_of_the_study():
     paths = run_notebooks.notebooks([str(ROOT / "notebooks"), str(ROOT / "notebooks" / "solutions")])
     plan = run_notebooks._plan(paths)
     by_name = {(p.parent.name, p.stem): v for p, v in plan.items()}
-    after = by_name[("notebooks", "11_conclusion")][1]
-    assert ROOT / "notebooks" / "10_real_data.ipynb" in after  # it reads notebook 10's tables
+    assert not any(after for _, after, _ in plan.values())  # every notebook reads committed tables only
     assert [p for p, (_, _, alone) in plan.items() if alone] == [ROOT / "notebooks" / "08_cost.ipynb"]  # timings
     assert not by_name[("notebooks", "06_where_it_works")][1]
 

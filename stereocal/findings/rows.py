@@ -70,6 +70,10 @@ def _ratio_rows(finding, setting, pairs, statistic="mean_dist"):
 
 def row_specs() -> list[RowSpec]:
     """Every row of the findings table."""
+    return _synthetic_rows() + _selection_rows() + _real_rows()
+
+
+def _synthetic_rows() -> list[RowSpec]:
     rows = []
     for setting, finding in (("fig4", "central claim"), ("fig4-typical", "typical lens")):
         rows += _ratio_rows(finding, setting, [("paper", "linear_m34"), ("paper", "linear"), ("paper", "tsai"),
@@ -114,6 +118,11 @@ def row_specs() -> list[RowSpec]:
                             what=f"total-degree basis / tensor basis, orders {p}/{p}, scaled pixels"))
         rows += [RowSpec("basis and scaling", "basis", f"paper_{b}_raw_{p}", f"paper_{b}_image_{p}",
                          what=f"raw pixels / scaled pixels, {b} basis, orders {p}/{p}") for b in ("tensor", "total")]
+    return rows
+
+
+def _selection_rows() -> list[RowSpec]:
+    rows = []
     for n in (808, 214, 90):
         setting = f"selection-{n}"
         rows += [RowSpec("order selection", setting, rule, rule, "held_out", "estimate",
@@ -124,6 +133,11 @@ def row_specs() -> list[RowSpec]:
                             what="held-out RMS of the orders the in-sample rule picks / of those CV picks"))
         rows.append(RowSpec("order selection", setting, "cv", "best", "held_out",
                             what="held-out RMS of the orders CV picks / of the best combination"))
+    return rows
+
+
+def _real_rows() -> list[RowSpec]:
+    rows = []
     for key, r in REAL.items():
         methods = ["paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted"]
         if r.split is not None or r.cameras is not None:

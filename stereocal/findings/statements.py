@@ -24,8 +24,9 @@ STATEMENTS: list[tuple[str, str]] = [
      "printed number matches no lens (that DLT's signed mean is {r:fig4:linear_central.signed_mean} mm)."),
     ("The central claim reproduces with a strong lens, and only partly with a typical one.",
      "On the paper's protocol (21 held-out test points, orders chosen by cross-validation, 30 seeds), with the "
-     "default lens the paper's method's error is {r:fig4:paper/linear_m34} times the paper's DLT's and "
-     "{r:fig4:paper/tsai} times Tsai's two-step method's: better than both, with linear least squares only. Its "
+     "default lens the paper's method's error is {r:fig4:paper/linear_m34} times the paper's DLT's "
+     "({v:fig4:paper/linear_m34|" + _BETTER + "} it) and {r:fig4:paper/tsai} times Tsai's two-step method's "
+     "({v:fig4:paper/tsai|" + _BETTER + "} it), with linear least squares only. Its "
      "printed orders (3/2, 3/3) give {r:fig4:paper_printed/paper} times the error of the cross-validated ones. With "
      "the typical lens it is still {v:fig4-typical:paper/linear_m34|" + _BETTER + "} the DLT "
      "({r:fig4-typical:paper/linear_m34}) but {v:fig4-typical:paper/tsai|" + _BETTER + "} Tsai "

@@ -9,17 +9,20 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 import warnings
 
 import cv2
 import numpy as np
 
-from .errors import StereocalError
+from .errors import DataFileError, StereocalError
 from .evaluation import evaluation_scheme
-from .io import read_json, read_observations_csv, read_points_csv, write_columns_csv, write_json
-from .report import (DEFAULT_METHODS, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report,
-                     reconstruct_from_calibration)
+from .polynomial import MAX_ORDER, check_order
+from .io import (check_output_path, read_json, read_observations_csv, read_points_csv, write_columns_csv,
+                 write_json)
+from .report import DEFAULT_METHODS, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report
+from .saved import read_calibration, reconstruct_observations
 from .validation import as_image_sizes
 
 __all__ = ["main", "build_parser"]
@@ -54,6 +57,13 @@ def _non_negative_int(text: str) -> int:
     return value
 
 
+def _order(text: str) -> int:
+    try:
+        return check_order(int(text))
+    except (ValueError, StereocalError):
+        raise argparse.ArgumentTypeError(f"expected an order from 0 to {MAX_ORDER}, got {text!r}") from None
+
+
 def _add_calibrate(sub) -> None:
     cal = sub.add_parser("calibrate", help="calibrate cameras from a CSV of 3-D/2-D correspondences")
     cal.add_argument("points", help="CSV with a header row and columns X,Y,Z,u1,v1,...,uN,vN "
@@ -62,7 +72,7 @@ def _add_calibrate(sub) -> None:
                      help="image width and height in pixels (origin top-left), for every camera, or one "
                           "W H pair per camera")
     cal.add_argument("--json", metavar="OUT.json", help="also write the results and calibrations as JSON")
-    cal.add_argument("--orders", nargs="+", type=_non_negative_int, metavar="P Q",
+    cal.add_argument("--orders", nargs="+", type=_order, metavar="P Q",
                      help="fixed polynomial orders for the paper's method, one P Q pair per camera "
                           "(default: chosen by cross-validation among 2, 3, 4)")
     cal.add_argument("--methods", default=",".join(DEFAULT_METHODS),
@@ -130,6 +140,8 @@ def _progress_bar(total: int, quiet: bool):
 
 
 def _calibrate(args) -> int:
+    if args.json:  # before any work: an unwritable output, or one that would replace an input
+        check_output_path(args.json, inputs=[args.points] + ([args.test] if args.test else []), option="--json")
     points = read_points_csv(args.points)
     names = _method_names(args.methods)
     sizes = _image_sizes(args.image_size, points.n_cameras)
@@ -150,39 +162,83 @@ def _calibrate(args) -> int:
     except StereocalError as exc:
         raise StereocalError(f"--{exc}") from None
     n_fits = len(names) * (1 + (0 if scheme is None else scheme.folds * scheme.repeats))
-    with warnings.catch_warnings(), _progress_bar(n_fits, args.quiet) as progress:
+    with warnings.catch_warnings(), np.errstate(all="ignore"), _progress_bar(n_fits, args.quiet) as progress:
         warnings.simplefilter("ignore")
         result = calibration_report(points, image_size=sizes, methods=names, folds=args.folds, repeats=args.repeats,
                                     seed=args.seed, test=test, orders=args.orders, source=args.points,
                                     progress=progress)
     if test is not None:
         result["evaluation"]["test"] = str(args.test)
-    print("\n".join(format_report(result)))
-    if args.json:
-        write_json(args.json, result)
+    if args.json:  # first: a closed stdout (| head) must not lose it
+        _write(write_json, args.json, result)
+    _print("\n".join(format_report(result)))
     return 0 if any("error" not in e for e in result["methods"].values()) else 3
 
 
+def _write(writer, path, *content, **options) -> None:
+    """Write an output, naming the user's path (not the temporary file) if that fails."""
+    try:
+        writer(path, *content, **options)
+    except OSError as exc:
+        raise DataFileError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+
+
+def _print(text: str) -> None:
+    """Print to stdout; a reader that closed it (``| head``) ends the output quietly."""
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)  # no second error when Python flushes stdout at exit
+        os.dup2(devnull, sys.stdout.fileno())
+
+
+def _renamed(others: dict, added: list[str]) -> tuple[dict, list[str]]:
+    """Input columns renamed where an output column would overwrite them (``X`` -> ``X_input``)."""
+    out, renamed = {}, []
+    for name, values in others.items():
+        new = name
+        while new in added or new in out:
+            new = f"{new}_input"
+        if new != name:
+            renamed.append(f"{name} -> {new}")
+        out[new] = values
+    return out, renamed
+
+
 def _reconstruct(args) -> int:
-    calibration = read_json(args.calibration)
-    if not isinstance(calibration, dict) or "cameras" not in calibration:
-        raise StereocalError(f"{args.calibration}: not a calibration written by calibrate --json")
-    pixels, others = read_observations_csv(args.observations, calibration["cameras"])
-    X, residuals, outside = reconstruct_from_calibration(calibration, args.method, pixels)
+    check_output_path(args.out, inputs=[args.calibration, args.observations], option="--out")
+    saved = read_calibration(read_json(args.calibration), args.calibration)
+    model = saved.model(args.method)  # a missing or failed method before the observations are read
+    pixels, others = read_observations_csv(args.observations, list(saved.names))
+    if len(model.cameras) < 2:
+        raise StereocalError("calibration: a single camera cannot reconstruct 3-D points")
+    result = reconstruct_observations(saved, args.method, pixels)
+    X = result["X"]
+    added = ["X", "Y", "Z"] + [f"residual_{name}_px" for name in result["residuals"]]
+    added += ["outside_calibrated_region"] * (result["outside"] is not None) + ["not_reconstructed_because"]
+    others, renamed = _renamed(others, added)
     columns = {**others, "X": X[:, 0], "Y": X[:, 1], "Z": X[:, 2]}
-    columns.update({f"residual_{name}_px": r for name, r in residuals.items()})
-    if outside is not None:
-        columns["outside_calibrated_region"] = ["1" if o else "0" for o in outside]
-    write_columns_csv(args.out, columns, decimals=9)
+    columns.update({f"residual_{name}_px": r for name, r in result["residuals"].items()})
+    if result["outside"] is not None:
+        columns["outside_calibrated_region"] = ["1" if o else "0" for o in result["outside"]]
+    columns["not_reconstructed_because"] = list(result["why"])
+    _write(write_columns_csv, args.out, columns, decimals=9)
     missing = int(np.isnan(X[:, 0]).sum())
-    print(f"{len(X) - missing} of {len(X)} points reconstructed with {args.method} to {args.out}"
-          + (f"; {missing} seen by fewer than two cameras left empty" if missing else "")
-          + (f"; {int(outside.sum())} outside the calibrated image region (the correction extrapolates there)"
-             if outside is not None and outside.any() else ""))
+    unseen = int((result["why"] == "seen by fewer than two cameras").sum())
+    outside = result["outside"]
+    _print(f"{len(X) - missing} of {len(X)} points reconstructed with {args.method} to {args.out}"
+           + (f"; {unseen} seen by fewer than two cameras left empty" if unseen else "")
+           + (f"; {missing - unseen} whose rays do not meet left empty (column not_reconstructed_because)"
+              if missing > unseen else "")
+           + (f"; {int(outside.sum())} outside the calibrated image region (the correction extrapolates there)"
+              if outside is not None and outside.any() else "")
+           + (f"; input column(s) renamed: {', '.join(renamed)}" if renamed else ""))
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a command; every failure ends with a one-line message on stderr, never a traceback
+    (set ``STEREOCAL_DEBUG=1`` to see one for an internal error)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -194,11 +250,27 @@ def main(argv: list[str] | None = None) -> int:
             from .bench import run_benchmark
 
             return run_benchmark(args)
-    except (_UsageError, StereocalError, OSError) as exc:
-        print(f"stereocal: error: {exc}", file=sys.stderr)
-        return 2
+    except (_UsageError, StereocalError) as exc:
+        return _fail(str(exc))
+    except OSError as exc:
+        return _fail(f"{getattr(exc, 'filename', None) or 'file'}: {exc.strerror or exc}")
     except (np.linalg.LinAlgError, cv2.error) as exc:  # a numerical failure on degenerate data
         first = str(exc).strip().splitlines()[-1] if str(exc).strip() else exc.__class__.__name__
-        print(f"stereocal: error: the points are numerically degenerate ({first})", file=sys.stderr)
-        return 2
+        return _fail(f"the points are numerically degenerate ({first})")
+    except KeyboardInterrupt:
+        return _fail("interrupted; no output was written", code=130)
+    except MemoryError:
+        return _fail("out of memory; no output was written (fewer points, or lower --orders / --repeats)")
+    except RecursionError:
+        return _fail("the input is nested too deeply")
+    except Exception as exc:  # a bug of ours: one line, the traceback only on request
+        if os.environ.get("STEREOCAL_DEBUG") == "1":
+            raise
+        return _fail(f"internal error ({exc.__class__.__name__}: {str(exc)[:200]}); rerun with STEREOCAL_DEBUG=1 "
+                     "for the traceback", code=1)
     return 2
+
+
+def _fail(message: str, *, code: int = 2) -> int:
+    print(f"stereocal: error: {message.splitlines()[0] if message else 'failed'}", file=sys.stderr)
+    return code

@@ -27,8 +27,8 @@ from .camera import project
 from .errors import DegenerateConfigurationError, IllConditionedError, InputError, StereocalError
 from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_conditioning, dlt_normal_equations,
                      fit_dlt, hartley_transforms, inverse_conditions, normalize_projection, refit_dlt)
-from .polynomial import (BASES, MAX_CONDITION, SCALINGS, AxisPolynomial, ErrorModel, Scaling, design_from_exponents,
-                         fit_axis_polynomials, graded_exponents)
+from .polynomial import (BASES, MAX_CONDITION, MAX_ORDER, SCALINGS, AxisPolynomial, ErrorModel, Scaling,
+                         check_order, design_from_exponents, fit_axis_polynomials, graded_exponents)
 from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
                          check_not_coplanar, check_same_length)
 
@@ -46,6 +46,12 @@ _LINEAR_SEARCH = 32
 #: :func:`central_outlier` names a central point when the fit without it has a median residual
 #: this many times smaller than the fit with it.
 CENTRAL_OUTLIER_FACTOR = 3.0
+#: Most vertices a saved calibration's hull may have, and central points it may list
+#: (:meth:`PaperCamera.from_dict`): far beyond any calibration, a bound on what a file can allocate.
+MAX_HULL_VERTICES = 10_000
+MAX_SAVED_CENTRAL = 10_000_000
+#: Pixel-vertex pairs :meth:`PaperCamera.outside` holds in memory at once.
+_OUTSIDE_CHUNK = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -130,13 +136,18 @@ class PaperCamera:
         There the correction is a polynomial extrapolated beyond the points it
         was fitted to, and can be wildly wrong (notebooks 06 and 10).
         """
-        pixels = as_points(pixels, "pixels", 2)
-        if self.hull is None:
+        pixels = as_points(pixels, "pixels", 2, min_count=0)
+        if self.hull is None or not len(pixels):
             return np.zeros(len(pixels), dtype=bool)
         edges = np.roll(self.hull, -1, axis=0) - self.hull
-        rel = pixels[:, None, :] - self.hull[None, :, :]
-        cross = edges[None, :, 0] * rel[:, :, 1] - edges[None, :, 1] * rel[:, :, 0]
-        return (cross / np.linalg.norm(edges, axis=1)).min(axis=1) < -margin
+        lengths = np.linalg.norm(edges, axis=1)
+        out = np.empty(len(pixels), dtype=bool)
+        step = max(1, _OUTSIDE_CHUNK // len(self.hull))  # memory linear in the pixels, whatever the hull
+        for start in range(0, len(pixels), step):
+            rel = pixels[start:start + step, None, :] - self.hull[None, :, :]
+            cross = edges[None, :, 0] * rel[:, :, 1] - edges[None, :, 1] * rel[:, :, 0]
+            out[start:start + step] = (cross / lengths).min(axis=1) < -margin
+        return out
 
     @property
     def orders(self) -> tuple[int, int]:
@@ -176,14 +187,29 @@ class PaperCamera:
 
     @classmethod
     def from_dict(cls, d: dict) -> "PaperCamera":
-        """The camera :meth:`to_dict` wrote (raises :class:`InputError` naming a bad field)."""
+        """The camera :meth:`to_dict` wrote (raises :class:`InputError` naming a bad field). Every size
+        is bounded before it is allocated: the orders (:data:`~stereocal.polynomial.MAX_ORDER`), the hull
+        (:data:`MAX_HULL_VERTICES`), the central points and the iterations."""
         try:
             du, dv = (AxisPolynomial.from_dict(d[k]) for k in ("delta_u", "delta_v"))
-            hull = None if d.get("hull") is None else as_points(d["hull"], "hull", 2, min_count=3)
+            hull = d.get("hull")
+            if hull is not None:
+                if not isinstance(hull, list) or not 3 <= len(hull) <= MAX_HULL_VERTICES:
+                    raise InputError(f"hull: expected a list of 3 to {MAX_HULL_VERTICES} vertices")
+                hull = as_points(hull, "hull", 2, min_count=3)
+            central = d.get("central", [])
+            if not isinstance(central, list) or len(central) > MAX_SAVED_CENTRAL:
+                raise InputError(f"central: expected a list of at most {MAX_SAVED_CENTRAL} point indices")
+            if not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < 2**53 for i in central):
+                raise InputError("central: expected non-negative integer point indices")
+            iterations = d.get("iterations", 1)
+            if isinstance(iterations, bool) or not isinstance(iterations, int) or not 1 <= iterations <= 10_000:
+                raise InputError(f"iterations: expected an integer from 1 to 10000, got {iterations!r}")
             return cls(as_matrix(d["M"], "M", (3, 4)), as_matrix(d["M_initial"], "M_initial", (3, 4)),
-                       ErrorModel(du, dv), np.asarray(d.get("central", []), dtype=int), int(d.get("iterations", 1)),
-                       hull)
-        except (KeyError, TypeError, ValueError) as exc:
+                       ErrorModel(du, dv), np.asarray(central, dtype=int), iterations, hull)
+        except StereocalError as exc:
+            raise InputError(f"paper camera: {exc}") from None
+        except (KeyError, TypeError, ValueError, OverflowError, AttributeError) as exc:
             raise InputError(f"paper camera: missing or malformed field ({exc.__class__.__name__}: {exc})") from None
 
 
@@ -520,11 +546,9 @@ def _convex_hull(pixels: np.ndarray) -> np.ndarray:
 
 def _order_pair(orders) -> tuple[int, int]:
     try:
-        P, Q = (int(o) for o in orders)
-    except (TypeError, ValueError):
-        raise InputError(f"orders: expected a pair (P, Q) of non-negative integers, got {orders!r}") from None
-    if P < 0 or Q < 0 or (P, Q) != tuple(orders):
-        raise InputError(f"orders: expected a pair (P, Q) of non-negative integers, got {orders!r}")
+        P, Q = (check_order(o) for o in orders)
+    except (TypeError, ValueError, InputError):
+        raise InputError(f"orders: expected a pair (P, Q) of integers from 0 to {MAX_ORDER}, got {orders!r}") from None
     return P, Q
 
 

@@ -11,6 +11,7 @@ import csv
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -21,20 +22,27 @@ from .points import MultiViewPoints
 
 __all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
            "replacing", "read_observations_csv", "write_columns_csv", "read_image", "read_csv_rows",
-           "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path"]
+           "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path",
+           "check_output_path", "MAX_JSON_BYTES"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 
 
 def read_csv_rows(path) -> tuple[list[str], list[tuple[int, list[str]]]]:
-    """Header and non-empty data rows ``(row number as an editor shows it, fields)`` of a CSV.
+    """Header and non-empty data rows ``(line number as an editor shows it, fields)`` of a CSV.
 
-    A UTF-8 byte-order mark (spreadsheets write one) is accepted.
+    A record's number is the line where it starts, blank lines and fields
+    quoted across lines included. A UTF-8 byte-order mark (spreadsheets write one)
+    is accepted.
     """
     path = Path(path)
     try:
         with path.open(newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f))
+            reader = csv.reader(f)
+            rows, start = [], 1
+            for record in reader:  # a record is numbered by the line where it starts (quoted fields may span lines)
+                rows.append((start, record))
+                start = reader.line_num + 1
     except FileNotFoundError:
         raise DataFileError(f"{path}: file not found") from None
     except IsADirectoryError:
@@ -43,7 +51,7 @@ def read_csv_rows(path) -> tuple[list[str], list[tuple[int, list[str]]]]:
         raise DataFileError(f"{path}: cannot be read ({exc.__class__.__name__}: {exc})") from None
     except csv.Error as exc:
         raise DataFileError(f"{path}: not a valid CSV file ({exc})") from None
-    numbered = [(i, r) for i, r in enumerate(rows, start=1) if any(cell.strip() for cell in r)]
+    numbered = [(i, r) for i, r in rows if any(cell.strip() for cell in r)]
     if not numbered:
         raise DataFileError(f"{path}: the file is empty; expected a header row")
     header = [h.strip() for h in numbered[0][1]]
@@ -92,6 +100,11 @@ def parse_number(text: str, path, row: int, column: str, *, allow_empty: bool = 
     text = text.strip()
     if not text and allow_empty:
         return float("nan")
+    if text.lstrip("+-").lower() in ("nan", "inf", "infinity"):
+        raise DataFileError(f"{path}: row {row}, column {column}: {text!r} is not a finite number")
+    if not _DECIMAL.fullmatch(text):  # float() also takes '1_2.5', other scripts' digits, 'nan', 'infinity'
+        raise DataFileError(f"{path}: row {row}, column {column}: {text[:40]!r} is not a number (expected "
+                            "ASCII digits with an optional sign, '.' and exponent, such as -12.5 or 3e-4)")
     try:
         value = float(text)
     except ValueError:
@@ -99,6 +112,10 @@ def parse_number(text: str, path, row: int, column: str, *, allow_empty: bool = 
     if not math.isfinite(value):
         raise DataFileError(f"{path}: row {row}, column {column}: {text!r} is not a finite number")
     return value
+
+
+#: The numbers of CSV exports: ASCII digits, an optional sign, decimal point and exponent.
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 
 
 def _is_number(text: str) -> bool:
@@ -115,12 +132,18 @@ def camera_names(header, path="CSV") -> tuple[str, ...]:
     Returns the column suffixes (``("1", ..., "N")``, ``("L", "R")`` or ``("",)``).
     """
     header = set(header)
+    numbered = sorted({int(h[1:]) for h in header if len(h) > 1 and h[0] in "uv" and h[1:].isdigit()
+                       and h[1:] == str(int(h[1:]))})
+    if numbered and numbered[0] == 0:
+        raise DataFileError(f"{path}: pixel columns are numbered from 0 (u0, v0, ...); the cameras are numbered "
+                            "from 1: rename the columns u1,v1,u2,v2,... (add 1 to each number)")
+    if numbered and numbered != list(range(1, len(numbered) + 1)):
+        missing = sorted(set(range(1, numbered[-1] + 1)) - set(numbered))
+        raise DataFileError(f"{path}: pixel columns u1,v1,...,uN,vN must be numbered without a gap; camera(s) "
+                            f"{', '.join(map(str, missing))} missing (found {', '.join(f'u{k}' for k in numbered)})")
     found = []
-    if "u1" in header or "v1" in header:
-        n = 1
-        while f"u{n}" in header or f"v{n}" in header:
-            n += 1
-        found.append(tuple(str(k) for k in range(1, n)))
+    if numbered:
+        found.append(tuple(str(k) for k in numbered))
     if header & {"uL", "vL", "uR", "vR"}:
         found.append(("L", "R"))
     if header & {"u", "v"}:
@@ -155,7 +178,7 @@ def read_points_csv(path) -> MultiViewPoints:
     world = np.column_stack([cols["X"], cols["Y"], cols["Z"]])
     pixels = [np.column_stack([cols[f"u{n}"], cols[f"v{n}"]]) for n in names]
     _check_pairs(path, pixels, names, [i for i, _ in rows])
-    return MultiViewPoints(world, *pixels, names=names)
+    return MultiViewPoints(world, *pixels, names=names, rows=[i for i, _ in rows])
 
 
 def _check_pairs(path, pixels, names, row_numbers) -> None:
@@ -259,16 +282,28 @@ def write_json(path, obj, *, digits: int = 12) -> None:
         tmp.write_text(json.dumps(_round_floats(obj, digits), indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
+#: Largest JSON file :func:`read_json` reads (a calibration of the study is a few hundred kB).
+MAX_JSON_BYTES = 256 * 2**20
+
+
 def read_json(path) -> dict:
+    """A JSON file, or :class:`DataFileError` naming it: missing, unreadable, larger than
+    :data:`MAX_JSON_BYTES`, not JSON, or nested too deeply to parse."""
     path = Path(path)
     try:
+        if path.stat().st_size > MAX_JSON_BYTES:
+            raise DataFileError(f"{path}: larger than {MAX_JSON_BYTES // 2**20} MB; not a calibration file")
         return json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise DataFileError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise DataFileError(f"{path}: is a folder, not a JSON file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise DataFileError(f"{path}: cannot be read ({exc})") from None
     except json.JSONDecodeError as exc:
         raise DataFileError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    except RecursionError:
+        raise DataFileError(f"{path}: nested too deeply to be a calibration file") from None
 
 
 def write_cameras_json(path, cameras: dict[str, Camera], extra: dict | None = None) -> None:
@@ -317,3 +352,41 @@ def study_path(*parts: str) -> Path:
         if (folder / "environment.txt").is_file() and (folder / "stereocal").is_dir():
             return folder.joinpath(*parts)
     raise DataFileError(f"cannot find the study folder (with environment.txt) above {here}")
+
+
+def check_output_path(path, *, inputs=(), option: str = "output") -> Path:
+    """Refuse, before any work, an output that cannot be written or would destroy an input.
+
+    ``path`` must not be any of ``inputs`` (the same file, through a symbolic
+    link or another spelling included), must not be a folder, and its folder
+    must exist or be creatable (no file in its way) and be writable. Messages
+    name the user's path. Returns it as a :class:`~pathlib.Path`.
+    """
+    out = Path(path)
+    for src in inputs:
+        src = Path(src)
+        same = out.resolve() == src.resolve()
+        if not same and out.exists() and src.exists():
+            try:
+                same = os.path.samefile(out, src)
+            except OSError:
+                same = False
+        if same:
+            raise DataFileError(f"{option}: {path} is the input file {src}; writing it would destroy the input "
+                                "(choose another name)")
+    if out.is_dir():
+        raise DataFileError(f"{option}: {path} is a folder; give a file name")
+    folder = out.resolve().parent
+    existing = folder
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise DataFileError(f"{option}: {path} lies under {existing}, which is a file, not a folder")
+    try:  # a real write: permissions, read-only mounts and root alike
+        import tempfile
+
+        with tempfile.NamedTemporaryFile(dir=existing, prefix=".stereocal-probe-"):
+            pass
+    except OSError as exc:
+        raise DataFileError(f"{option}: cannot write to the folder {existing} of {path} ({exc.strerror})") from None
+    return out

@@ -39,7 +39,7 @@ import numpy as np
 from . import baselines
 from .camera import Camera, project
 from .correction import PaperCamera, PaperOptions, central_points
-from .errors import InputError
+from .errors import InputError, StereocalError
 from .linear import fit_dlt, left_handed
 from .sweep import OrderSelection, fit_paper_rig
 from .triangulation import triangulate
@@ -115,9 +115,13 @@ def camera_from_dict(d: dict):
     if not isinstance(d, dict) or "model" not in d:
         raise InputError("camera: expected an object with a 'model' field")
     kind = d["model"]
+    if not isinstance(kind, str):
+        raise InputError(f"camera: 'model' must be a string, got {type(kind).__name__}")
     try:
         if kind == "mirrored":
-            return MirroredCamera(camera_from_dict(d["inner"]), "XYZ".index(d["mirrored_axis"]))
+            if not isinstance(d["inner"], dict) or d["inner"].get("model") == "mirrored":
+                raise InputError("camera (mirrored): 'inner' must be the object of a camera that is not mirrored")
+            return MirroredCamera(camera_from_dict(d["inner"]), "XYZ".index(str(d["mirrored_axis"])))
         if kind == "linear":
             return LinearCamera.from_dict(d)
         if kind == "paper":
@@ -128,9 +132,11 @@ def camera_from_dict(d: dict):
             return baselines.OpenCVCamera.from_dict(d)
         if kind == "camera":
             return Camera.from_dict(d)
-    except (KeyError, TypeError, ValueError) as exc:
+    except StereocalError:
+        raise
+    except (KeyError, TypeError, ValueError, OverflowError, AttributeError, IndexError) as exc:
         raise InputError(f"camera ({kind}): missing or malformed field ({exc.__class__.__name__}: {exc})") from None
-    raise InputError(f"camera: unknown model {kind!r}")
+    raise InputError(f"camera: unknown model {str(kind)[:40]!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,8 +182,12 @@ class RigModel:
         names = names or [""] * len(self.cameras)
         return ", ".join(f"{n} {c.orders[0]}/{c.orders[1]}".strip() for n, c in zip(names, self.cameras))
 
-    def reconstruct(self, *pixels) -> np.ndarray:
-        """3-D points from every camera's pixels (NaN: not seen): correct each image, then eq. (9)."""
+    def reconstruct(self, *pixels, degenerate: str = "raise") -> np.ndarray:
+        """3-D points from every camera's pixels (NaN: not seen): correct each image, then eq. (9).
+
+        ``degenerate="nan"`` leaves a point empty where its rays do not meet (or its correction
+        overflows) instead of refusing the batch (:func:`~stereocal.triangulation.triangulate`).
+        """
         if len(pixels) != len(self.cameras):
             raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(self.cameras)} cameras")
         corrected = []
@@ -186,9 +196,12 @@ class RigModel:
             seen = ~np.isnan(uv).any(axis=1)
             out = np.full(uv.shape, np.nan)
             if seen.any():
-                out[seen] = cam.correct(uv[seen])
+                with np.errstate(over="ignore", invalid="ignore"):
+                    out[seen] = cam.correct(uv[seen])
+            if degenerate == "nan":
+                out[~np.isfinite(out).all(axis=1)] = np.nan
             corrected.append(out)
-        return triangulate([c.M for c in self.cameras], corrected)
+        return triangulate([c.M for c in self.cameras], corrected, degenerate=degenerate)
 
     def reconstruct_points(self, points) -> np.ndarray:
         return self.reconstruct(*points.pixels)

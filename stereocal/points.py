@@ -56,13 +56,19 @@ class MultiViewPoints:
     pixels : tuple of ndarray, shape (N, 2) each
     names : tuple of str
         Camera names, the suffixes of the CSV columns (:func:`default_camera_names`).
+    rows : ndarray of int, shape (N,)
+        Where each point came from, for messages: the line of its CSV file where its
+        record starts (:func:`~stereocal.io.read_points_csv`); by default the line it
+        would have in a file written by :func:`~stereocal.io.write_points_csv` (a
+        header, then one line per point: ``2 ... N + 1``).
     """
 
     world: np.ndarray
     pixels: tuple
     names: tuple
+    rows: np.ndarray
 
-    def __init__(self, world, *pixels, names=None) -> None:
+    def __init__(self, world, *pixels, names=None, rows=None) -> None:
         world = as_points(world, "world", 3)
         if not pixels:
             raise InputError("pixels: at least one camera's pixels are needed")
@@ -71,9 +77,13 @@ class MultiViewPoints:
             raise InputError(f"names: expected {len(pixels)} distinct camera names, got {names!r}")
         label = ("left", "right") if len(pixels) == 2 else tuple(f"camera {n or 1}" for n in names)
         pix = tuple(_as_pixels(p, label[c], len(world)) for c, p in enumerate(pixels))
+        rows = np.arange(2, len(world) + 2) if rows is None else np.asarray(rows, dtype=int)
+        if rows.shape != (len(world),):
+            raise InputError(f"rows: expected one row number per point ({len(world)}), got shape {rows.shape}")
         object.__setattr__(self, "world", world)
         object.__setattr__(self, "pixels", pix)
         object.__setattr__(self, "names", names)
+        object.__setattr__(self, "rows", rows)
 
     def __len__(self) -> int:
         return len(self.world)
@@ -112,13 +122,18 @@ class MultiViewPoints:
     def subset(self, index) -> "MultiViewPoints":
         """The points selected by an index array or boolean mask."""
         index = np.asarray(index)
-        return MultiViewPoints(self.world[index], *(p[index] for p in self.pixels), names=self.names)
+        return MultiViewPoints(self.world[index], *(p[index] for p in self.pixels), names=self.names,
+                               rows=self.rows[index])
 
     def cameras(self, indices) -> "MultiViewPoints":
         """The same points seen by a subset of the cameras (0-based indices), in that order."""
         indices = [int(i) for i in indices]
         return MultiViewPoints(self.world, *(self.pixels[i] for i in indices),
-                               names=tuple(self.names[i] for i in indices))
+                               names=tuple(self.names[i] for i in indices), rows=self.rows)
+
+    def row_of(self, camera: int, k: int) -> int:
+        """The row (:attr:`rows`) of the ``k``-th point that camera ``camera`` sees (0-based)."""
+        return int(self.rows[np.flatnonzero(~np.isnan(self.pixels[camera][:, 0]))[k]])
 
     def columns(self) -> list[str]:
         """CSV column names: ``X, Y, Z, u<name>, v<name>, ...``."""

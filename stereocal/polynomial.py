@@ -36,12 +36,16 @@ from .validation import as_points
 
 __all__ = ["BASES", "SCALINGS", "MAX_CONDITION", "Scaling", "monomial_exponents", "n_terms", "design_matrix",
            "design_from_exponents", "design_gradients", "design_condition", "AxisPolynomial", "fit_axis_polynomial",
-           "graded_exponents", "PolynomialFits", "fit_axis_polynomials", "ErrorModel"]
+           "graded_exponents", "PolynomialFits", "fit_axis_polynomials", "ErrorModel", "MAX_ORDER", "check_order"]
 
 BASES = ("tensor", "total")
 SCALINGS = ("image", "bbox", "raw")
 #: Design matrices with a larger 2-norm condition number are refused.
 MAX_CONDITION = 1e12
+#: Highest order of eq. (7) the package fits or reads: 169 coefficients per axis in the tensor
+#: basis, far beyond what any calibration target's points support (the study uses 2 to 6), and a
+#: bound on what an argument or a calibration file can make it allocate.
+MAX_ORDER = 12
 #: :meth:`ErrorModel.invert` stops when the correction of its pixels is this close (px) to the target.
 INVERSION_TOLERANCE = 1e-10
 MAX_INVERSION_ITERATIONS = 50
@@ -83,11 +87,24 @@ def monomial_exponents(order: int, basis: str = "tensor") -> np.ndarray:
 
     Ordered by total degree, then by decreasing power of u.
     """
+    return _exponents(check_order(order), _check_basis(basis))
+
+
+def _check_basis(basis) -> str:
     if basis not in BASES:
         raise InputError(f"basis: expected one of {BASES}, got {basis!r}")
-    if int(order) != order or order < 0:
-        raise InputError(f"order: must be a non-negative integer, got {order!r}")
-    return _exponents(int(order), basis)
+    return basis
+
+
+def check_order(order) -> int:
+    """``order`` as an int, or :class:`InputError` unless it is an integer in ``0..MAX_ORDER``."""
+    try:
+        ok = not isinstance(order, bool) and int(order) == order and 0 <= order <= MAX_ORDER
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InputError(f"order: expected an integer from 0 to {MAX_ORDER}, got {order!r}")
+    return int(order)
 
 
 @functools.lru_cache(maxsize=None)
@@ -101,7 +118,9 @@ def _exponents(order: int, basis: str) -> np.ndarray:
 
 
 def n_terms(order: int, basis: str = "tensor") -> int:
-    return len(monomial_exponents(order, basis))
+    """Coefficients of one polynomial of eq. (7): ``(P + 1)^2`` (tensor) or ``(P + 1)(P + 2) / 2`` (total)."""
+    p = check_order(order)
+    return (p + 1) ** 2 if _check_basis(basis) == "tensor" else (p + 1) * (p + 2) // 2
 
 
 def design_matrix(uv: np.ndarray, order: int, basis: str, scaling: Scaling) -> np.ndarray:
@@ -175,14 +194,23 @@ class AxisPolynomial:
 
     @classmethod
     def from_dict(cls, d: dict) -> "AxisPolynomial":
-        """The polynomial :meth:`to_dict` wrote; the coefficient count must match order and basis."""
-        order, basis = int(d["order"]), str(d["basis"])
+        """The polynomial :meth:`to_dict` wrote; the coefficient count must match order and basis
+        (the order is bounded, :data:`MAX_ORDER`, before anything is allocated)."""
+        if not isinstance(d, dict):
+            raise InputError(f"polynomial: expected an object, got {type(d).__name__}")
+        order, basis = check_order(d["order"]), _check_basis(d["basis"])
+        expected = n_terms(order, basis)
+        if not isinstance(d["coef"], list) or len(d["coef"]) != expected:
+            raise InputError(f"coef: expected a list of {expected} coefficients for order {order} ({basis} basis)")
         coef = np.asarray(d["coef"], dtype=float)
-        if coef.shape != (n_terms(order, basis),) or not np.isfinite(coef).all():
-            raise InputError(f"coef: expected {n_terms(order, basis)} finite coefficients for order {order} "
-                             f"({basis} basis), got {coef.size}")
+        if coef.shape != (expected,) or not np.isfinite(coef).all():
+            raise InputError(f"coef: expected {expected} finite coefficients for order {order} ({basis} basis)")
         scaling = Scaling(**{k: float(d["scaling"][k]) for k in ("cu", "cv", "su", "sv")})
-        return cls(order, basis, coef, scaling, float(d.get("condition", np.nan)))
+        if not (np.isfinite([scaling.cu, scaling.cv, scaling.su, scaling.sv]).all() and scaling.su > 0
+                and scaling.sv > 0):
+            raise InputError("scaling: expected finite cu, cv and positive su, sv")
+        condition = d.get("condition")
+        return cls(order, basis, coef, scaling, np.nan if condition is None else float(condition))
 
 
 def fit_axis_polynomial(uv: np.ndarray, target: np.ndarray, order: int, *, basis: str = "tensor",
@@ -249,8 +277,10 @@ def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: 
     pseudo-inverse would truncate singular values (only with ``max_condition``
     raised beyond about 1e13), the order is fitted by SVD as ``numpy.linalg.lstsq`` does.
     """
-    orders = sorted(set(int(o) for o in orders))
-    top, positions = graded_exponents(orders[-1], basis)
+    orders = sorted(set(check_order(o) for o in orders))
+    # the largest order there are points for: no column is built for an order that cannot be fitted
+    affordable = [o for o in orders if n_terms(o, basis) <= len(uv)] or orders[:1]
+    top, positions = graded_exponents(affordable[-1], basis)
     A = design_from_exponents(scaling.apply(uv), top)
     n_top = len(top)
     factored = scipy.linalg.lapack.dgeqrf(np.concatenate([A, targets], axis=1))[0]  # Householder QR
@@ -258,7 +288,7 @@ def fit_axis_polynomials(uv: np.ndarray, targets: np.ndarray, orders, *, basis: 
     failures, conds = {}, {}
     for order in orders:
         p = n_terms(order, basis)
-        if len(uv) < p:
+        if len(uv) < p or order > affordable[-1]:
             failures[order] = (f"{names[0]}: order {order} ({basis} basis) has {p} coefficients but only "
                                f"{len(uv)} points to fit them; lower the order or add points")
             continue

@@ -6,7 +6,7 @@ points it did not use (k-fold cross-validation, or a separate test set), and
 described by its in-sample reprojection RMS per camera. A method that fails is
 reported as failed, with its reason, and the others still run. The result is a
 JSON-ready dict (format :data:`FORMAT`) that also holds every method's
-calibration, so that :func:`reconstruct_from_calibration` can apply it again.
+calibration, so that :mod:`stereocal.saved` can apply it again.
 """
 
 from __future__ import annotations
@@ -15,16 +15,16 @@ import numpy as np
 
 from .camera import project
 from .correction import central_outlier
-from .errors import InputError, StereocalError
+from .errors import DegenerateConfigurationError, InputError, StereocalError
 from .evaluation import (FIT_FAILURES, errors_on_test_set, evaluation_scheme, held_out_errors, outlier_threshold,
                          reprojection_residuals)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
 from .points import MultiViewPoints
-from .validation import as_image_sizes
+from .validation import DuplicatePointsError, as_image_sizes
 
 __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "calibration_report", "format_report",
-           "reconstruct_from_calibration", "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region"]
+           "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region"]
 
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
@@ -39,7 +39,7 @@ def check_pixels_inside(points, sizes, source: str = "points") -> None:
     for c, (uv, size) in enumerate(zip(points.pixels, sizes)):
         outside = ((uv < 0) | (uv > np.array(size) - 1 + 0.5)).any(axis=1)
         if outside.any():
-            row = int(np.flatnonzero(outside)[0]) + 2
+            row = int(points.rows[np.flatnonzero(outside)[0]])
             raise InputError(f"{source}: row {row}: the pixel of camera {points.names[c] or 1} lies outside "
                              f"the {size[0]}x{size[1]} image given by --image-size")
 
@@ -56,6 +56,11 @@ def linear_diagnostics(points) -> list[dict]:
         world, image = points.view(c)
         try:
             M = fit_dlt(world, image)
+        except DuplicatePointsError as exc:
+            a, b = (points.row_of(c, k) for k in exc.pair)
+            raise DegenerateConfigurationError(f"camera {points.names[c] or 1}: rows {a} and {b} have the same world "
+                                               f"point {world[exc.pair[0]].tolist()}; each calibration point must "
+                                               "be distinct") from None
         except StereocalError as exc:
             raise type(exc)(f"camera {points.names[c] or 1}: {exc}") from None
         residual = image - project(M, world)
@@ -112,7 +117,7 @@ def _central_outlier(camera, points, c: int, size) -> str | None:
     if found is None:
         return None
     k, with_it, without = found
-    row = int(np.flatnonzero(points.seen[c])[camera.central[k]]) + 2
+    row = points.row_of(c, camera.central[k])
     return (f"camera {points.names[c] or 1}: row {row} looks grossly wrong: the linear model of step 1 is "
             f"fitted to {len(camera.central)} central points, and without that row the others' median residual "
             f"falls from {with_it:.3g} px to {without:.3g} px; every later step trusts those points, so one "
@@ -129,7 +134,7 @@ def _errors_entry(result, points, key: str) -> dict:
     if stats["n"] >= 5:
         threshold = outlier_threshold(d)
         entry["outliers"] = {"threshold": threshold,
-                             "rows": [int(i) + 2 for i in np.flatnonzero(np.nan_to_num(d, nan=-1.0) > threshold)]}
+                             "rows": [int(points.rows[i]) for i in np.flatnonzero(np.nan_to_num(d, nan=-1.0) > threshold)]}
     return entry
 
 
@@ -144,6 +149,9 @@ def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) 
             progress()
     if test is not None:
         entry = _errors_entry(errors_on_test_set(model, test), test, "test")
+        if entry["test"]["n"] == 0:
+            return {"error": "no test point could be evaluated (none is seen by two cameras, or the model cannot "
+                             "project any)"}
         outside = outside_calibrated_region(model, test)
         if outside is not None:
             entry["test"]["outside_calibrated_region"] = int(outside.sum())
@@ -152,6 +160,9 @@ def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) 
         if len(result.failed) == result.n_folds:
             return {"error": f"no cross-validation fold could be fitted ({result.failed[0]})"}
         entry = _errors_entry(result, points, "held_out")
+        if entry["held_out"]["n"] == 0:
+            return {"error": "no point could be evaluated (none is seen by two cameras, or the model cannot "
+                             "project any held-out point)"}
     entry.update(_reprojection(model, points))
     entry["flags"] = _flags(name, entry, dlt, model, points, sizes)
     entry["orders"] = model.orders_text(points.names) or None
@@ -276,36 +287,3 @@ def format_report(result: dict) -> list[str]:
     lines.append("(rms <camera>: in-sample reprojection RMS in px, in the observed image"
                  + ("; held-out statistics of each point's error averaged over the draws" if ranges else "") + ")")
     return lines + tail
-
-
-def reconstruct_from_calibration(calibration: dict, method: str, pixels) -> tuple[np.ndarray, dict, np.ndarray | None]:
-    """3-D points, per-camera reprojection residuals (px) and, for the paper's polynomial, which
-    points lie outside the calibrated image region (:func:`outside_calibrated_region`), from a
-    saved calibration.
-
-    ``calibration`` is the dict :func:`calibration_report` returns (as read back
-    from JSON); ``pixels`` one ``(N, 2)`` array per camera, NaN where a camera
-    does not see a point. Points fewer than two cameras see get NaN.
-    """
-    if calibration.get("format") != FORMAT:
-        raise InputError(f"calibration: expected format {FORMAT!r}, got {calibration.get('format')!r}")
-    entry = calibration.get("methods", {}).get(method)
-    if entry is None:
-        raise InputError(f"--method: {method!r} is not in the calibration; it has "
-                         f"{', '.join(calibration.get('methods', {})) or 'none'}")
-    if "calibration" not in entry:
-        raise InputError(f"--method: {method} failed in that calibration ({entry.get('error', 'no result')})")
-    cameras = tuple(camera_from_dict(d) for d in entry["calibration"]["cameras"])
-    if len(cameras) < 2:
-        raise InputError("calibration: a single camera cannot reconstruct 3-D points")
-    model = RigModel(method, cameras)
-    X = model.reconstruct(*pixels)
-    residuals = {}
-    for name, cam, uv in zip(calibration["cameras"], cameras, pixels):
-        r = np.full(len(uv), np.nan)
-        ok = np.isfinite(uv).all(axis=1) & np.isfinite(X).all(axis=1)
-        if ok.any():
-            r[ok] = np.linalg.norm(reprojection_residuals(cam, X[ok], uv[ok]), axis=1)
-        residuals[name or "1"] = r
-    outside = outside_calibrated_region(model, MultiViewPoints(np.zeros((len(X), 3)), *pixels))
-    return X, residuals, outside

@@ -44,7 +44,7 @@ import pandas as pd
 from .camera import project
 from .correction import (PaperOptions, check_calibration_points, effective_n_central, fit_order_family,
                          fit_paper_camera)
-from .polynomial import n_terms
+from .polynomial import MAX_ORDER, check_order, n_terms
 from .errors import IllConditionedError, InputError
 from .evaluation import error_statistics, kfold_indices
 from .triangulation import CHUNK, camera_normal_terms, solve_normal_terms
@@ -127,11 +127,11 @@ class OrderSelection:
 
 def _check_orders(candidate_orders) -> list[int]:
     try:
-        orders = sorted({int(o) for o in candidate_orders})
-    except (TypeError, ValueError):
-        raise InputError(f"candidate_orders: expected integers, got {candidate_orders!r}") from None
-    if not orders or orders[0] < 0:
-        raise InputError(f"candidate_orders: expected non-negative orders, got {candidate_orders!r}")
+        orders = sorted({check_order(o) for o in candidate_orders})
+    except (TypeError, InputError):
+        raise InputError(f"candidate_orders: expected integers from 0 to {MAX_ORDER}, got {candidate_orders!r}") from None
+    if not orders:
+        raise InputError(f"candidate_orders: expected at least one order, got {candidate_orders!r}")
     return orders
 
 
@@ -449,6 +449,9 @@ def choose(points, *, image_size=None, options: PaperOptions = PaperOptions(),
     """
     scope = selection.scope_for(points.n_cameras)
     if scope == "joint":
+        if not (points.seen.sum(axis=0) >= 2).any():
+            raise IllConditionedError("orders: no point is seen by two cameras, so the joint order sweep has nothing "
+                                      "to reconstruct; fix the orders (--orders) or add points both cameras see")
         return _choose_joint(points, image_size, options, selection)
     sizes = as_image_sizes(image_size, points.n_cameras)
     orders, n_central, per_camera = [], [], {}
@@ -499,10 +502,11 @@ def fit_paper_rig(points, *, image_size=None, options: PaperOptions = PaperOptio
 
 def _fixed_orders(orders, n_cameras: int) -> tuple[int, ...]:
     try:
-        flat = tuple(int(o) for o in orders)
-    except (TypeError, ValueError):
-        raise InputError(f"orders: expected integers (P, Q for each camera), got {orders!r}") from None
-    if len(flat) != 2 * n_cameras or min(flat) < 0:
-        raise InputError(f"orders: expected {2 * n_cameras} non-negative orders (P, Q for each of the "
-                         f"{n_cameras} cameras), got {orders!r}")
+        flat = tuple(check_order(o) for o in orders)
+    except (TypeError, InputError):
+        raise InputError(f"orders: expected integers from 0 to {MAX_ORDER} (P, Q for each camera), got "
+                         f"{orders!r}") from None
+    if len(flat) != 2 * n_cameras:
+        raise InputError(f"orders: expected {2 * n_cameras} orders (P, Q for each of the {n_cameras} cameras), "
+                         f"got {orders!r}")
     return flat

@@ -23,7 +23,7 @@ from .errors import DegenerateConfigurationError, InputError
 from .linear import normalize_projection
 from .validation import as_matrix
 
-__all__ = ["triangulate", "camera_normal_terms", "solve_normal_terms", "PACKED", "TRIANGULATION_METHODS", "CHUNK",
+__all__ = ["triangulate", "ray_conditioning_ok", "camera_normal_terms", "solve_normal_terms", "PACKED", "TRIANGULATION_METHODS", "CHUNK",
            "MIN_RAY_CONDITIONING"]
 
 TRIANGULATION_METHODS = ("homogeneous", "inhomogeneous")
@@ -226,7 +226,16 @@ def _homogeneous(n: np.ndarray, system: _Shifted3, x, det, scale):
     return x
 
 
-def triangulate(Ms, pixels, *, method: str = "homogeneous") -> np.ndarray:
+def ray_conditioning_ok(terms: np.ndarray) -> np.ndarray:
+    """Which packed normal matrices ``(10, N)`` have rays that meet at one point (the test of
+    :func:`solve_normal_terms`, ``det(N3) > MIN_RAY_CONDITIONING (trace(N3) / 3)^3``)."""
+    system = _Shifted3(np.ascontiguousarray(terms))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        det = system.det
+        return det > MIN_RAY_CONDITIONING * (system.trace / 3.0) ** 3
+
+
+def triangulate(Ms, pixels, *, method: str = "homogeneous", degenerate: str = "raise") -> np.ndarray:
     """Reconstruct 3-D points from their pixels in two or more cameras (eq. 9).
 
     Parameters
@@ -244,11 +253,17 @@ def triangulate(Ms, pixels, *, method: str = "homogeneous") -> np.ndarray:
     ndarray, shape (N, 3)
         NaN for the points fewer than two cameras see.
 
+    degenerate : {"raise", "nan"}
+        What to do with a point whose rays coincide or meet at infinity:
+        refuse the whole batch, or give that point NaN (the others still count).
+
     Raises
     ------
     DegenerateConfigurationError
-        A point's rays coincide or are parallel.
+        A point's rays coincide or are parallel (``degenerate="raise"``).
     """
+    if degenerate not in ("raise", "nan"):
+        raise InputError(f"degenerate: expected 'raise' or 'nan', got {degenerate!r}")
     if method not in TRIANGULATION_METHODS:
         raise InputError(f"method: expected one of {TRIANGULATION_METHODS}, got {method!r}")
     if len(Ms) < 2:
@@ -263,9 +278,15 @@ def triangulate(Ms, pixels, *, method: str = "homogeneous") -> np.ndarray:
             raise InputError(f"pixels[{c}]: expected shape ({n}, 2), got {p.shape}")
         if np.isinf(p).any():
             raise InputError(f"pixels[{c}]: contains infinite values")
-    ok = sum((~np.isnan(p[:, 0])).astype(int) for p in pixels) >= 2
+    ok = np.flatnonzero(sum((~np.isnan(p[:, 0])).astype(int) for p in pixels) >= 2)
     out = np.full((n, 3), np.nan)
-    if ok.any():
+    if len(ok):
         terms = sum(camera_normal_terms(M, p[ok]) for M, p in zip(Ms, pixels))
-        out[ok] = solve_normal_terms(terms, method=method)
+        if degenerate == "nan":
+            good = ray_conditioning_ok(terms)
+            ok, terms = ok[good], terms[:, good]
+        if len(ok):
+            out[ok] = solve_normal_terms(terms, method=method)
+    if degenerate == "nan":
+        out[~np.isfinite(out).all(axis=1)] = np.nan
     return out

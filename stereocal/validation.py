@@ -8,7 +8,7 @@ from .errors import DegenerateConfigurationError, InputError
 from .numeric import median_last_axis, singular_values
 
 __all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
-           "check_duplicates", "check_not_coplanar", "check_image_spread"]
+           "check_duplicates", "check_not_coplanar", "check_image_spread", "DuplicatePointsError"]
 
 
 def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
@@ -91,13 +91,21 @@ def check_duplicates(points: np.ndarray, name: str, *, rel_tol: float = 1e-9) ->
     hashes.sort()
     if not (hashes[1:] == hashes[:-1]).any():
         return
-    _, first, counts = np.unique(keys, axis=0, return_index=True, return_counts=True)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
     if (counts > 1).any():
-        dup = int(first[np.argmax(counts > 1)])
-        raise DegenerateConfigurationError(
-            f"{name}: {int((counts - 1).sum())} duplicated point(s), e.g. row {dup} = "
-            f"{points[dup].tolist()}; each calibration point must be distinct"
-        )
+        group = int(np.argmax(counts > 1))
+        first, second = (int(i) for i in np.flatnonzero(inverse.ravel() == group)[:2])
+        raise DuplicatePointsError(
+            f"{name}: {int((counts - 1).sum())} duplicated point(s), e.g. rows {first} and {second} (0-based) = "
+            f"{points[first].tolist()}; each calibration point must be distinct", (first, second))
+
+
+class DuplicatePointsError(DegenerateConfigurationError):
+    """Two calibration points coincide; ``pair`` holds their 0-based rows."""
+
+    def __init__(self, message: str, pair: tuple[int, int]):
+        super().__init__(message)
+        self.pair = pair
 
 
 def check_not_coplanar(world: np.ndarray, name: str, *, rel_tol: float = 1e-6) -> None:

@@ -133,8 +133,11 @@ def test_bad_arguments(default_data):
             PaperOptions(**{field: bad})
     with pytest.raises(InputError, match="image_size: needed"):
         fit_paper_camera(d.calibration.world, d.calibration.left)
-    with pytest.raises(InputError, match="expected 4 non-negative orders"):
+    with pytest.raises(InputError, match="expected 4 orders"):
         fit_method("paper", d.calibration, image_size=(3026, 2166), orders=(3, 2))
+    for order in (13, -1, 2.5, 10**9, float("inf")):  # bounded before anything is allocated
+        with pytest.raises(InputError, match="from 0 to 12"):
+            fit_method("paper", d.calibration, image_size=(3026, 2166), orders=(order, 2, 3, 3))
     with pytest.raises(InputError, match="unknown option"):
         fit_method("paper", d.calibration, image_size=(3026, 2166), order_u=3)
     with pytest.raises(InputError, match="orders: expected a pair"):

@@ -56,7 +56,7 @@ def test_camera_from_dict_names_the_problem():
         camera_from_dict({"model": "spline"})
     with pytest.raises(InputError, match=r"linear.*M"):
         camera_from_dict({"model": "linear"})
-    with pytest.raises(InputError, match="expected 16 finite coefficients"):
+    with pytest.raises(InputError, match="expected a list of 16 coefficients"):
         d = fit_method("paper", read_points_csv(REAL / "bailus_shoot1" / "points.csv"), image_size=(3000, 3000),
                        orders=(2, 2, 2, 2)).to_dict()["cameras"][0]
         d["delta_u"]["order"] = 3

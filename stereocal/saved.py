@@ -1,0 +1,146 @@
+"""A saved calibration read back and applied: what ``python -m stereocal reconstruct`` does.
+
+The JSON that ``calibrate --json`` writes (format :data:`~stereocal.report.FORMAT`)
+is validated as a whole when it is read (:func:`read_calibration`): its
+structure, the type, shape and range of every field ``reconstruct`` uses, every
+method's cameras rebuilt (a malformed field is named, never a traceback), and
+sizes bounded before anything is allocated. :func:`reconstruct_observations`
+then turns pixel observations into 3-D points, row by row: a row that cannot be
+reconstructed is left empty with its reason, and the other rows still count.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, StereocalError
+from .evaluation import reprojection_residuals
+from .linear import normalize_projection
+from .methods import RigModel, camera_from_dict
+
+__all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS"]
+
+#: Most cameras a saved calibration may have.
+MAX_CAMERAS = 64
+#: Cameras whose matrices agree to this (relative, up to scale) are the same camera.
+_SAME_CAMERA = 1e-9
+
+
+@dataclass(frozen=True)
+class SavedCalibration:
+    """A validated calibration file: camera names and, per method, its rig or why it failed."""
+
+    names: tuple
+    models: dict
+    failures: dict
+    source: str
+
+    def model(self, method: str) -> RigModel:
+        """The rig of ``method``, or :class:`InputError` saying why there is none."""
+        if method in self.models:
+            return self.models[method]
+        if method in self.failures:
+            raise InputError(f"--method: {method} failed in that calibration ({self.failures[method]})")
+        have = ", ".join(list(self.models) + list(self.failures)) or "none"
+        raise InputError(f"--method: {method!r} is not in the calibration; it has {have}")
+
+
+def _fail(source: str, where: str, what: str):
+    raise InputError(f"{source}: {where}: {what}; not a calibration written by calibrate --json")
+
+
+def _names(obj: dict, source: str) -> tuple:
+    names = obj.get("cameras")
+    if not isinstance(names, list) or not 1 <= len(names) <= MAX_CAMERAS:
+        _fail(source, "cameras", f"expected a list of 1 to {MAX_CAMERAS} camera names")
+    if not all(isinstance(n, str) and len(n) <= 64 for n in names):
+        _fail(source, "cameras", "expected camera names as short strings")
+    if len(set(names)) != len(names):
+        _fail(source, "cameras", f"the same camera name twice ({', '.join(names)})")
+    return tuple(names)
+
+
+def _rig(method: str, entry: dict, names: tuple, source: str) -> RigModel:
+    calibration = entry.get("calibration")
+    cams = calibration.get("cameras") if isinstance(calibration, dict) else None
+    if not isinstance(cams, list) or len(cams) != len(names):
+        _fail(source, f"methods.{method}.calibration.cameras", f"expected a list of {len(names)} camera objects")
+    cameras = []
+    for name, d in zip(names, cams):
+        try:
+            cameras.append(camera_from_dict(d))
+        except StereocalError as exc:
+            raise InputError(f"{source}: methods.{method}, camera {name or 1}: {exc}") from None
+    Ms = [normalize_projection(c.M) for c in cameras]
+    for i in range(len(Ms)):
+        for j in range(i):
+            gap = min(np.abs(Ms[i] - Ms[j]).max(), np.abs(Ms[i] + Ms[j]).max()) / np.abs(Ms[j]).max()
+            if gap < _SAME_CAMERA:
+                raise InputError(f"{source}: methods.{method}: cameras {names[j] or 1} and {names[i] or 1} have the "
+                                 "same projection matrix: the same camera twice cannot triangulate")
+    return RigModel(method, tuple(cameras))
+
+
+def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
+    """Validate a calibration read from JSON (:func:`~stereocal.io.read_json`) and rebuild every method's rig.
+
+    Raises :class:`InputError` with a one-line message naming the first bad field.
+    """
+    from .report import FORMAT
+
+    if not isinstance(obj, dict):
+        _fail(source, "top level", f"expected an object, got {type(obj).__name__}")
+    if obj.get("format") != FORMAT:
+        _fail(source, "format", f"expected {FORMAT!r}, got {obj.get('format')!r}")
+    names = _names(obj, source)
+    methods = obj.get("methods")
+    if not isinstance(methods, dict) or not methods:
+        _fail(source, "methods", "expected an object of methods")
+    models, failures = {}, {}
+    for method, entry in methods.items():
+        if not isinstance(entry, dict):
+            _fail(source, f"methods.{method}", f"expected an object, got {type(entry).__name__}")
+        if "calibration" not in entry:
+            failures[method] = str(entry.get("error", "no result"))[:500]
+            continue
+        models[method] = _rig(method, entry, names, source)
+    return SavedCalibration(names, models, failures, source)
+
+
+def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> dict:
+    """3-D points of observations with one method of a saved calibration, row by row.
+
+    ``pixels``: one ``(N, 2)`` array per camera, NaN where a camera does not
+    see a point. Returns ``X`` ``(N, 3)``, ``residuals`` (per camera name, the
+    reprojection residual in px, in the observed image), ``outside`` (per row,
+    outside the image region a camera's polynomial was fitted on; None for
+    models without one) and ``why`` (per row, why it has no point, or "").
+    """
+    model = saved.model(method)
+    if len(model.cameras) < 2:
+        raise InputError("calibration: a single camera cannot reconstruct 3-D points")
+    n = len(pixels[0])
+    seen = np.array([np.isfinite(uv).all(axis=1) for uv in pixels])
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        X = model.reconstruct(*pixels, degenerate="nan")
+        residuals = {}
+        for name, cam, uv, s in zip(saved.names, model.cameras, pixels, seen):
+            r = np.full(n, np.nan)
+            ok = s & np.isfinite(X).all(axis=1)
+            if ok.any():
+                r[ok] = np.linalg.norm(reprojection_residuals(cam, X[ok], uv[ok]), axis=1)
+            residuals[name or "1"] = r
+    outside = None
+    if all(hasattr(c, "outside") for c in model.cameras):
+        outside = np.zeros(n, dtype=bool)
+        for cam, uv, s in zip(model.cameras, pixels, seen):
+            outside[s] |= cam.outside(uv[s])
+    why = np.full(n, "", dtype=object)
+    why[~np.isfinite(X).all(axis=1)] = "the rays do not meet at one point (coincident rays, or a correction that "\
+                                       "does not hold there)"
+    why[seen.sum(axis=0) < 2] = "seen by fewer than two cameras"
+    return {"X": X, "residuals": residuals, "outside": outside, "why": why}

@@ -37,8 +37,11 @@ env: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/python tools/run_notebooks.py notebooks notebooks/solutions
 
+# The notebooks run under nbval write their tables and figures to a temporary folder
+# (STEREOCAL_OUTPUT_DIR), so that the tests change no tracked file; they still read the committed ones.
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks --nbval -p no:cacheprovider
+	out=$$(mktemp -d) && STEREOCAL_OUTPUT_DIR=$$out $(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks \
+		--nbval -p no:cacheprovider; status=$$?; rm -rf $$out; exit $$status
 
 # The canonical results table data/findings.csv (and the per-seed, per-point and per-draw values
 # it rests on), then the same with master seed 1 (data/findings_master1.csv: which verdicts survive

@@ -21,7 +21,7 @@ from .evaluation import evaluation_scheme
 from .polynomial import MAX_ORDER, check_order
 from .io import (check_output_path, read_json, read_observations_csv, read_points_csv, write_columns_csv,
                  write_json)
-from .report import DEFAULT_METHODS, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report
+from .report import DEFAULT_METHODS, FIT_COST, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report
 from .saved import read_calibration, reconstruct_observations
 from .validation import as_image_sizes
 
@@ -127,6 +127,10 @@ def _image_sizes(values: list[int], n_cameras: int) -> list:
     return as_image_sizes([tuple(values[i:i + 2]) for i in range(0, len(values), 2)], n_cameras)
 
 
+#: The progress bar counts weighted work, not fits: its percentage and time left, no count.
+_BAR = "{l_bar}{bar}| [{elapsed}<{remaining}]"
+
+
 @contextlib.contextmanager
 def _progress_bar(total: int, quiet: bool):
     """A tqdm bar on stderr after 2 s; silent when stderr is not a terminal or with --quiet."""
@@ -135,8 +139,8 @@ def _progress_bar(total: int, quiet: bool):
         return
     from tqdm import tqdm
 
-    with tqdm(total=total, file=sys.stderr, delay=2.0, unit="fit", leave=False) as bar:
-        yield lambda: bar.update(1)
+    with tqdm(total=total, file=sys.stderr, delay=2.0, unit="fit", leave=False, bar_format=_BAR) as bar:
+        yield lambda weight=1: bar.update(weight)
 
 
 def _calibrate(args) -> int:
@@ -161,7 +165,7 @@ def _calibrate(args) -> int:
                                                                  repeats=args.repeats, seed=args.seed)
     except StereocalError as exc:
         raise StereocalError(f"--{exc}") from None
-    n_fits = len(names) * (1 + (0 if scheme is None else scheme.folds * scheme.repeats))
+    n_fits = sum(FIT_COST.get(n, 1) for n in names) * (1 + (0 if scheme is None else scheme.folds * scheme.repeats))
     with warnings.catch_warnings(), np.errstate(all="ignore"), _progress_bar(n_fits, args.quiet) as progress:
         warnings.simplefilter("ignore")
         result = calibration_report(points, image_size=sizes, methods=names, folds=args.folds, repeats=args.repeats,

@@ -50,6 +50,9 @@ CENTRAL_OUTLIER_FACTOR = 3.0
 #: (:meth:`PaperCamera.from_dict`): far beyond any calibration, a bound on what a file can allocate.
 MAX_HULL_VERTICES = 10_000
 MAX_SAVED_CENTRAL = 10_000_000
+#: :func:`central_outlier` leaves out at most this many central points, those the fit of all
+#: of them leaves largest (every one up to this count).
+MAX_OUTLIER_CANDIDATES = 100
 #: Pixel-vertex pairs :meth:`PaperCamera.outside` holds in memory at once.
 _OUTSIDE_CHUNK = 2_000_000
 
@@ -139,6 +142,8 @@ class PaperCamera:
         pixels = as_points(pixels, "pixels", 2, min_count=0)
         if self.hull is None or not len(pixels):
             return np.zeros(len(pixels), dtype=bool)
+        if margin == 0.0 and len(self.hull) > 8:
+            return ~_inside_convex(self.hull, pixels)
         edges = np.roll(self.hull, -1, axis=0) - self.hull
         lengths = np.linalg.norm(edges, axis=1)
         out = np.empty(len(pixels), dtype=bool)
@@ -211,6 +216,32 @@ class PaperCamera:
             raise InputError(f"paper camera: {exc}") from None
         except (KeyError, TypeError, ValueError, OverflowError, AttributeError) as exc:
             raise InputError(f"paper camera: missing or malformed field ({exc.__class__.__name__}: {exc})") from None
+
+
+def _inside_convex(hull: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    """Which pixels lie in (or on) a counter-clockwise convex polygon: the fan of triangles from its
+    first vertex, each pixel's triangle found by a binary search over the fan's directions
+    (``O(N log K)``: cheap whatever the hull's size)."""
+    v0, rest = hull[0], hull[1:] - hull[0]
+    rel = pixels - v0
+
+    def cross(a, b):
+        return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+    # side of each pixel against every fan direction would be N x K; the directions are sorted by
+    # angle, so the number of directions a pixel is left of is found by bisection on their angles
+    angles = np.arctan2(rest[:, 1], rest[:, 0])
+    base = angles[0]
+    turn = np.mod(angles - base, 2 * np.pi)
+    turn[0] = 0.0
+    at = np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - base, 2 * np.pi)
+    k = np.clip(np.searchsorted(turn, at, side="right") - 1, 0, len(rest) - 2)
+    a, b = rest[k], rest[k + 1]
+    tol = 1e-9 * float(np.abs(hull).max())
+    in_fan = (cross(rest[0], rel) >= -tol * np.linalg.norm(rel, axis=1)) & \
+             (cross(rel, rest[-1]) >= -tol * np.linalg.norm(rel, axis=1))
+    in_triangle = cross(b - a, rel - a) >= -tol * np.linalg.norm(b - a, axis=1)
+    return in_fan & in_triangle
 
 
 def effective_n_central(n_points: int, n_central: int | None) -> int:
@@ -322,7 +353,11 @@ def central_outlier(world, image, central, *, center=None, factor: float = CENTR
     (:func:`central_points`); the medians are still those of the same
     remaining central points. With fewer than twice as many equations as the
     DLT's 11 unknowns once a point is left out (fewer than 12 central points)
-    the test cannot tell one bad point from a poor fit, and says nothing.
+    the test cannot tell one bad point from a poor fit, and says nothing. Beyond
+    :data:`MAX_OUTLIER_CANDIDATES` central points (a dense set, whose central
+    fit the conditioning tests grew) only that many are left out: those with
+    the largest residuals under the fit of all, where one gross error among
+    so many must be.
 
     Returns ``(k, with_it, without_it)``: the position of that point in
     ``central``, and the two median residuals.
@@ -349,8 +384,13 @@ def central_outlier(world, image, central, *, center=None, factor: float = CENTR
 
     every = np.arange(len(central))
     with_all = residuals(fit_dlt(W, U), every)
+    candidates = every
+    if len(central) > MAX_OUTLIER_CANDIDATES:
+        # Among many central points one gross error cannot drag the fit far enough to hide: it is among
+        # those the fit of all leaves largest. Testing only those keeps the test to a few seconds at any size.
+        candidates = np.sort(np.argsort(-with_all, kind="stable")[:MAX_OUTLIER_CANDIDATES])
     best = None
-    for k in every:
+    for k in candidates:
         others = np.delete(every, k)
         idx = completed(others)
         try:

@@ -19,7 +19,7 @@ from .errors import ConvergenceError, InputError, StereocalError
 from .numeric import median_last_axis
 
 __all__ = ["error_statistics", "distance_statistics", "kfold_indices", "Scheme", "evaluation_scheme",
-           "DEFAULT_FOLDS", "DEFAULT_REPEATS", "MANY_POINTS", "MIN_TRAINING_POINTS", "reprojection_residuals",
+           "DEFAULT_FOLDS", "DEFAULT_REPEATS", "MANY_POINTS", "MIN_TRAINING_POINTS", "MAX_REPEATS", "reprojection_residuals",
            "residual_dimension", "point_errors", "HeldOut", "held_out_errors", "errors_on_test_set", "outlier_threshold",
            "paired_bootstrap", "decomposition_table", "rotation_angle_deg", "FIT_FAILURES"]
 
@@ -95,6 +95,8 @@ MANY_POINTS = 2000
 #: Fewest training points a fold may leave before the default becomes leave-one-out: twice the
 #: 25 coefficients of the largest polynomial the paper's sweep tries (order 4, tensor basis).
 MIN_TRAINING_POINTS = 50
+#: Most fold draws accepted (each costs a calibration per fold).
+MAX_REPEATS = 1000
 
 
 @dataclass(frozen=True)
@@ -153,8 +155,8 @@ def evaluation_scheme(n_points: int, *, folds: int | None = None, repeats: int |
     """
     if isinstance(seed, bool) or int(seed) != seed or seed < 0:
         raise InputError(f"seed: expected a non-negative integer, got {seed!r}")
-    if repeats is not None and (isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1):
-        raise InputError(f"repeats: expected a positive integer, got {repeats!r}")
+    if repeats is not None and (isinstance(repeats, bool) or int(repeats) != repeats or not 1 <= repeats <= MAX_REPEATS):
+        raise InputError(f"repeats: expected an integer from 1 to {MAX_REPEATS}, got {repeats!r}")
     reason = ""
     if folds is None:
         folds = DEFAULT_FOLDS

@@ -23,7 +23,7 @@ from .points import MultiViewPoints
 __all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
            "replacing", "read_observations_csv", "write_columns_csv", "read_image", "read_csv_rows",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path",
-           "check_output_path", "MAX_JSON_BYTES"]
+           "check_output_path", "MAX_JSON_BYTES", "output_path", "OUTPUT_DIR_ENV"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 
@@ -80,16 +80,34 @@ def read_table_csv(path, required: tuple[str, ...], *, allow_empty: tuple[str, .
     wrong number of fields, or a required field is not a finite number (an
     empty field of a column in ``allow_empty`` gives NaN).
     """
-    header, rows = read_csv_rows(path)
+    return _numeric_columns(path, *read_csv_rows(path), required, allow_empty)
+
+
+def _numeric_columns(path, header, rows, required, allow_empty) -> dict[str, np.ndarray]:
+    """The ``required`` columns of rows already read (:func:`read_table_csv`)."""
     missing = [c for c in required if c not in header]
     if missing:
         raise DataFileError(f"{path}: header lacks column(s) {', '.join(missing)}; found {','.join(header)}")
-    index = {c: header.index(c) for c in required}
-    data = np.empty((len(rows), len(required)))
-    for n, (i, row) in enumerate(rows):
-        for j, c in enumerate(required):
-            data[n, j] = parse_number(row[index[c]], path, i, c, allow_empty=c in allow_empty)
-    return {c: data[:, j] for j, c in enumerate(required)}
+    out = {}
+    for c in required:
+        j = header.index(c)
+        texts = [row[j].strip() for _, row in rows]
+        # The whole column at once: what float() reads beyond the CSV grammar is non-ASCII digits,
+        # underscores and the words nan / inf, which the finiteness test catches. Cell by cell only
+        # to name a bad cell.
+        joined = "".join(texts)
+        if joined.isascii() and "_" not in joined and (c in allow_empty or all(texts)):
+            empty = np.array([not t for t in texts])
+            try:
+                values = np.array([t or "nan" for t in texts], dtype=float)
+            except ValueError:
+                values = None
+            if values is not None and np.isfinite(values[~empty]).all():
+                out[c] = values
+                continue
+        out[c] = np.array([parse_number(t, path, i, c, allow_empty=c in allow_empty)
+                           for t, (i, _) in zip(texts, rows)])
+    return out
 
 
 def parse_number(text: str, path, row: int, column: str, *, allow_empty: bool = False) -> float:
@@ -115,7 +133,8 @@ def parse_number(text: str, path, row: int, column: str, *, allow_empty: bool = 
 
 
 #: The numbers of CSV exports: ASCII digits, an optional sign, decimal point and exponent.
-_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_NUMBER = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_DECIMAL = re.compile(_NUMBER)
 
 
 def _is_number(text: str) -> bool:
@@ -174,7 +193,7 @@ def read_points_csv(path) -> MultiViewPoints:
     header, rows = read_csv_rows(path)
     names = camera_names(header, path)
     pixel_columns = _pixel_columns(names)
-    cols = read_table_csv(path, ("X", "Y", "Z") + pixel_columns, allow_empty=pixel_columns)
+    cols = _numeric_columns(path, header, rows, ("X", "Y", "Z") + pixel_columns, pixel_columns)
     world = np.column_stack([cols["X"], cols["Y"], cols["Z"]])
     pixels = [np.column_stack([cols[f"u{n}"], cols[f"v{n}"]]) for n in names]
     _check_pairs(path, pixels, names, [i for i, _ in rows])
@@ -194,7 +213,7 @@ def read_observations_csv(path, names) -> tuple[list[np.ndarray], dict[str, list
     column as text, to carry through (e.g. a point id)."""
     header, rows = read_csv_rows(path)
     pixel_columns = _pixel_columns(names)
-    cols = read_table_csv(path, pixel_columns, allow_empty=pixel_columns)
+    cols = _numeric_columns(path, header, rows, pixel_columns, pixel_columns)
     pixels = [np.column_stack([cols[f"u{n}"], cols[f"v{n}"]]) for n in names]
     _check_pairs(path, pixels, names, [i for i, _ in rows])
     others = {h: [row[j] for _, row in rows] for j, h in enumerate(header) if h not in pixel_columns}
@@ -219,11 +238,26 @@ def write_columns_csv(path, columns: dict, *, decimals: int = 6) -> None:
     """Write named columns as CSV: floats with fixed decimals (NaN as an empty field), text as is."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    texts = [values if _is_text(values) else _fmt_column(values, decimals) for values in columns.values()]
     with replacing(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(columns.keys())
-        for row in zip(*columns.values()):
-            w.writerow([v if isinstance(v, str) else _fmt(v, decimals) for v in row])
+        w.writerows(zip(*texts))
+
+
+def _is_text(values) -> bool:
+    return not isinstance(values, np.ndarray) and len(values) > 0 and isinstance(values[0], str)
+
+
+def _fmt_column(values, decimals: int) -> list[str]:
+    """:func:`_fmt` of a whole column (the same text, several times faster on many rows)."""
+    values = np.asarray(values, dtype=float)
+    finite = np.isfinite(values)
+    text = list(map(f"{{:.{decimals}f}}".format, np.where(finite, values, 0.0).tolist()))
+    zero = "0." + "0" * decimals
+    for k in np.flatnonzero(~finite | (np.abs(values) < 10.0 ** -decimals)):  # NaN, and "-0.000" -> "0.000"
+        text[k] = "" if not finite[k] else zero if text[k] == "-" + zero else text[k]
+    return text
 
 
 def _fmt(value: float, decimals: int) -> str:
@@ -234,8 +268,8 @@ def _fmt(value: float, decimals: int) -> str:
 
 
 def write_table(table, name: str, *, folder=None, decimals: int = 5) -> Path:
-    """Write a pandas table as ``data/<name>.csv`` with fixed decimals (stable bytes)."""
-    folder = Path(folder) if folder is not None else study_path("data")
+    """Write a pandas table as ``data/<name>.csv`` (:func:`output_path`) with fixed decimals (stable bytes)."""
+    folder = Path(folder) if folder is not None else output_path("data")
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.csv"
     with replacing(path) as tmp:
@@ -390,3 +424,16 @@ def check_output_path(path, *, inputs=(), option: str = "output") -> Path:
     except OSError as exc:
         raise DataFileError(f"{option}: cannot write to the folder {existing} of {path} ({exc.strerror})") from None
     return out
+
+
+#: Set to a folder, the study's notebooks write their tables and figures there instead of into the
+#: repository (``make test`` does, so that running the notebooks under nbval changes no tracked file);
+#: what they read still comes from the repository.
+OUTPUT_DIR_ENV = "STEREOCAL_OUTPUT_DIR"
+
+
+def output_path(*parts: str) -> Path:
+    """Where the study writes ``data/...`` or ``figures/...``: the repository (:func:`study_path`), or the
+    folder named by the environment variable :data:`OUTPUT_DIR_ENV`."""
+    redirect = os.environ.get(OUTPUT_DIR_ENV)
+    return Path(redirect).joinpath(*parts) if redirect else study_path(*parts)

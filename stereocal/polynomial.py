@@ -335,12 +335,40 @@ class ErrorModel:
 
     def jacobian(self, uv) -> np.ndarray:
         """The Jacobian of :meth:`correct` at observed pixels, ``(N, 2, 2)``: ``I + d delta / d(u, v)``."""
-        uv = as_points(uv, "pixels", 2)
+        return self._corrected_and_jacobian(as_points(uv, "pixels", 2))[1]
+
+    def _corrected_and_jacobian(self, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`correct` and :meth:`jacobian` of valid pixels from one table of powers (the inner step of
+        :meth:`invert`); falls back to each polynomial's own when their scalings differ."""
+        du, dv = self.du, self.dv
         J = np.empty((len(uv), 2, 2))
-        J[:, 0], J[:, 1] = self.du.gradient(uv), self.dv.gradient(uv)
+        if du.scaling != dv.scaling:
+            J[:, 0], J[:, 1] = du.gradient(uv), dv.gradient(uv)
+            corrected = uv + np.column_stack([du(uv), dv(uv)])
+        else:
+            # delta = sum_ik c_ik s^i t^k = rows of (S C) . T, with S = [s^i], T = [t^k] and C the grid of
+            # coefficients: two small matrix products per polynomial and its two derivatives, no gathers
+            st = du.scaling.apply(uv)
+            top = max(du.order, dv.order)
+            powers = np.empty((2, len(st), top + 1))
+            slopes = np.zeros((2, len(st), top + 1))  # d s^i / ds = i s^(i-1)
+            powers[:, :, 0] = 1.0
+            for p in range(1, top + 1):
+                powers[:, :, p] = powers[:, :, p - 1] * st.T
+                slopes[:, :, p] = p * powers[:, :, p - 1]
+            corrected = uv.copy()
+            for axis, poly in enumerate((du, dv)):
+                n = poly.order + 1
+                grid = np.zeros((n, n))
+                grid[poly.exponents[:, 0], poly.exponents[:, 1]] = poly.coef
+                S, T = powers[0][:, :n], powers[1][:, :n]
+                SC = S @ grid
+                corrected[:, axis] += np.einsum("ij,ij->i", SC, T)
+                J[:, axis, 0] = np.einsum("ij,ij->i", slopes[0][:, :n] @ grid, T) / poly.scaling.su
+                J[:, axis, 1] = np.einsum("ij,ij->i", SC, slopes[1][:, :n]) / poly.scaling.sv
         J[:, 0, 0] += 1.0
         J[:, 1, 1] += 1.0
-        return J
+        return corrected, J
 
     def invert(self, ideal, *, tolerance: float = INVERSION_TOLERANCE,
                max_iterations: int = MAX_INVERSION_ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
@@ -370,9 +398,9 @@ class ErrorModel:
             idx = np.flatnonzero(active)
             if not len(idx):
                 break
-            r = self.correct(u[idx]) - ideal[idx]
+            corrected, J = self._corrected_and_jacobian(u[idx])
+            r = corrected - ideal[idx]
             residual[idx] = np.hypot(r[:, 0], r[:, 1])
-            J = self.jacobian(u[idx])
             det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
             done = residual[idx] <= tol[idx]
             active[idx[done]] = False
@@ -388,7 +416,7 @@ class ErrorModel:
             diverged = ~np.isfinite(u[step]).all(axis=1)
             active[step[diverged]] = False
         with np.errstate(all="ignore"):
-            J = self.jacobian(np.where(np.isfinite(u), u, 0.0))
+            J = self._corrected_and_jacobian(np.where(np.isfinite(u), u, 0.0))[1]
         folded = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] <= 0
         converged = (residual <= tol) & ~folded & np.isfinite(u).all(axis=1)
         u[~converged] = np.nan

@@ -11,6 +11,8 @@ calibration, so that :mod:`stereocal.saved` can apply it again.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .camera import project
@@ -19,17 +21,20 @@ from .errors import DegenerateConfigurationError, InputError, StereocalError
 from .evaluation import (FIT_FAILURES, errors_on_test_set, evaluation_scheme, held_out_errors, outlier_threshold,
                          reprojection_residuals)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
-from .methods import ROTATION_METHODS, RigModel, camera_from_dict, method_fitter
-from .points import MultiViewPoints
+from .methods import ROTATION_METHODS, RigModel, method_fitter
 from .validation import DuplicatePointsError, as_image_sizes
 
-__all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "calibration_report", "format_report",
+__all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibration_report", "format_report",
            "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region"]
 
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
 #: Accepted besides the defaults (slower, or for special lenses).
 OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1", "opencv_tilted")
+#: Relative cost of one fit of each method (measured on the study's sets), by which a progress bar
+#: weighs its steps: the cheap linear fits come first and would make an unweighted bar's estimate far off.
+FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "tsai": 6, "tsai_full": 20, "opencv": 25, "opencv_k1": 15,
+            "opencv_tilted": 35}
 #: In-sample RMS above the DLT's by more than this (relative) is flagged.
 _WORSE_THAN_DLT = 1e-6
 
@@ -139,6 +144,8 @@ def _errors_entry(result, points, key: str) -> dict:
 
 
 def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) -> dict:
+    if progress is not None:  # each step weighed by its method's cost
+        progress = functools.partial(progress, FIT_COST.get(name, 1))
     fit = method_fitter(name, image_size=sizes, **options)
     try:
         model = fit(points)
@@ -204,7 +211,8 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
     orders : sequence of int, optional
         Fixed orders of the paper's method, ``P, Q`` per camera.
     progress : callable, optional
-        Called after each fit (one per method, plus one per fold of every draw).
+        Called after each fit (one per method, plus one per fold of every draw) with its
+        weight, the method's :data:`FIT_COST`.
     """
     sizes = as_image_sizes(image_size, points.n_cameras)
     if test is not None and (folds is not None or repeats is not None):

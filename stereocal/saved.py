@@ -20,6 +20,7 @@ from .errors import InputError, StereocalError
 from .evaluation import reprojection_residuals
 from .linear import normalize_projection
 from .methods import RigModel, camera_from_dict
+from .report import FORMAT
 
 __all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS"]
 
@@ -89,8 +90,6 @@ def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
 
     Raises :class:`InputError` with a one-line message naming the first bad field.
     """
-    from .report import FORMAT
-
     if not isinstance(obj, dict):
         _fail(source, "top level", f"expected an object, got {type(obj).__name__}")
     if obj.get("format") != FORMAT:

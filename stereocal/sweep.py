@@ -205,7 +205,10 @@ _COMBINED_POINTS = 250_000
 def _table(combos: list, errors: np.ndarray, columns: list[str]) -> pd.DataFrame:
     if not combos:
         return pd.DataFrame(columns=columns)
-    stats = error_statistics(errors, 0.0)
+    # the statistics of a few combinations at a time: their work arrays stay small on many points
+    block = max(1, _COMBINED_POINTS * 4 // max(1, errors.shape[1]))
+    parts = [error_statistics(errors[k:k + block], 0.0) for k in range(0, len(combos), block)]
+    stats = {key: np.concatenate([np.atleast_1d(p[key]) for p in parts]) for key in parts[0]}
     combos = np.array(combos, dtype=int)
     return pd.DataFrame({**{c: combos[:, k] for k, c in enumerate(columns)}, **stats})
 
@@ -258,24 +261,30 @@ def cross_validate_orders(calibration, *, image_size=None, options: PaperOptions
     """
     orders = _check_orders(candidate_orders)
     _check_cameras(calibration)
-    pooled: dict = {}
-    skipped: set = set()
-    n_combos = len(orders) ** (2 * calibration.n_cameras)
-    for held in kfold_indices(len(calibration), folds, seed):
-        train = np.setdiff1d(np.arange(len(calibration)), held)
+    combos = list(itertools.product(orders, repeat=2 * calibration.n_cameras))
+    position = {c: k for k, c in enumerate(combos)}
+    n = len(calibration)
+    # every combination's held-out errors in one planar array (combination, axis, point), filled fold by
+    # fold: no per-fold copies to stack, whatever the number of points
+    planar = np.full((len(combos), 3, n), np.nan)
+    fitted = np.zeros(len(combos), dtype=int)
+    for held in kfold_indices(n, folds, seed):
+        train = np.setdiff1d(np.arange(n), held)
         families = _families(calibration.subset(train), orders, options, image_size, False, checked=False)
-        errs = dict(zip(*_combination_errors(families, calibration.subset(held), orders)))
-        skipped |= set(itertools.product(orders, repeat=2 * calibration.n_cameras)) - set(errs)
-        for combo, e in errs.items():
-            pooled.setdefault(combo, []).append(e)
-    complete = {c: np.vstack(v) for c, v in pooled.items() if c not in skipped}
-    if skipped:
-        warnings.warn(f"{len(skipped)} of {n_combos} order combinations cannot be fitted in every fold "
-                      f"(too few points for their coefficients) and were left out", stacklevel=2)
-    if not complete:
+        done, errors = _combination_errors(families, calibration.subset(held), orders)
+        for combo, e in zip(done, errors):
+            planar[position[combo]][:, held] = e.T
+            fitted[position[combo]] += 1
+    keep = np.flatnonzero(fitted == len(kfold_indices(n, folds, seed)))
+    if len(keep) < len(combos):
+        warnings.warn(f"{len(combos) - len(keep)} of {len(combos)} order combinations cannot be fitted in every "
+                      f"fold (too few points for their coefficients) and were left out", stacklevel=2)
+    if not len(keep):
         raise IllConditionedError("candidate_orders: no order combination can be fitted in every "
                                   "cross-validation fold; lower the orders or add points")
-    return _table(list(complete), np.stack(list(complete.values())), order_columns(calibration.names))
+    if len(keep) < len(combos):
+        planar = planar[keep]
+    return _table([combos[k] for k in keep], planar.transpose(0, 2, 1), order_columns(calibration.names))
 
 
 def camera_order_table(world, image, *, image_size=None, options: PaperOptions = PaperOptions(),

@@ -8,7 +8,8 @@ from .errors import DegenerateConfigurationError, InputError
 from .numeric import median_last_axis, singular_values
 
 __all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
-           "check_duplicates", "check_not_coplanar", "check_image_spread", "DuplicatePointsError"]
+           "check_duplicates", "check_not_coplanar", "check_image_spread", "DuplicatePointsError",
+           "MAX_IMAGE_SIDE"]
 
 
 def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
@@ -139,15 +140,21 @@ def as_rotation(values, name: str = "R") -> np.ndarray:
     return R
 
 
+#: Largest image side accepted (px): well beyond any sensor, a bound on what an argument allocates.
+MAX_IMAGE_SIDE = 1_000_000
+
+
 def as_image_size(image_size, name: str = "image_size") -> tuple[int, int]:
-    """``(width, height)`` as two positive integers, or :class:`InputError`."""
+    """``(width, height)`` as two positive integers up to :data:`MAX_IMAGE_SIDE`, or :class:`InputError`."""
     try:
         w, h = (int(x) for x in image_size)
         ok = all(float(x) == int(x) for x in image_size)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name}: expected (width, height) in pixels, got {image_size!r}") from None
     if not ok or w <= 0 or h <= 0:
         raise InputError(f"{name}: expected two positive integers (width, height), got {image_size!r}")
+    if max(w, h) > MAX_IMAGE_SIDE:
+        raise InputError(f"{name}: {w} x {h} px is larger than any sensor (at most {MAX_IMAGE_SIDE} px a side)")
     return w, h
 
 

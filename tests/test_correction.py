@@ -355,3 +355,28 @@ def test_the_outlier_test_skips_a_left_out_fit_that_puts_a_point_on_its_focal_pl
     monkeypatch.setattr(correction, "project", failing_once)
     found = central_outlier(world, wrong, central)
     assert found is not None and found[0] == 0
+
+
+def test_the_calibrated_region_test_agrees_with_every_edge(default_data):
+    """outside() on a large hull (a binary search over the fan of triangles) says what testing the pixel
+    against every edge says, inside, outside and near the border; with a margin it uses every edge."""
+    import cv2
+    from stereocal.correction import _inside_convex
+
+    rng = np.random.default_rng(5)
+    pts = rng.normal(0, 100, (3000, 2)) * [3, 1] + [1500, 1000]
+    hull = pts[cv2.convexHull(pts.astype(np.float32), clockwise=False, returnPoints=False).ravel()]
+    assert len(hull) > 8
+    queries = np.vstack([rng.normal(0, 150, (20000, 2)) * [3, 1] + [1500, 1000],
+                         hull + rng.normal(0, 1e-3, hull.shape)])  # on the border, within round-off
+    edges = np.roll(hull, -1, axis=0) - hull
+    rel = queries[:, None, :] - hull[None]
+    distance = (edges[None, :, 0] * rel[:, :, 1] - edges[None, :, 1] * rel[:, :, 0]) / np.linalg.norm(edges, axis=1)
+    far = np.abs(distance).min(axis=1) > 1e-2  # leave out the pixels on the border itself
+    every_edge = distance.min(axis=1) >= 0
+    assert np.array_equal(_inside_convex(hull, queries)[far], every_edge[far])
+    cam = fit_paper_camera(default_data.calibration.world, default_data.calibration.left,
+                           image_size=default_data.scenario.image_size, orders=(3, 2))
+    cam = PaperCamera(cam.M, cam.M_initial, cam.error_model, cam.central, 1, hull)
+    assert np.array_equal(cam.outside(queries)[far], ~every_edge[far])
+    assert np.array_equal(cam.outside(queries, margin=5.0), distance.min(axis=1) < -5.0)

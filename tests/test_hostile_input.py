@@ -6,7 +6,6 @@ inputs and any existing output unchanged."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -349,3 +348,12 @@ def test_no_runtime_warning_reaches_the_user(files, tmp_path):
                            str(files["obs"]), "--method", "paper", "--out", str(out)],
                           capture_output=True, text=True, cwd=Path(__file__).parents[1])
     assert done.returncode == 0 and done.stderr == ""
+
+
+@pytest.mark.parametrize("args, message", [(["--image-size", "2000000", "2166"], "larger than any sensor"),
+                                           (["--repeats", "100000"], "from 1 to 1000"),
+                                           (["--folds", "100000"], "--folds: need 2 <= folds")])
+def test_image_sizes_folds_and_repeats_are_bounded(files, capsys, args, message):
+    size = [] if args[0] == "--image-size" else SIZE
+    code, _, err = run(["calibrate", files["small"], *size, *args], capsys)
+    one_line_error(code, err, match=message)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import matplotlib as mpl
 
-from ..io import replacing, study_path
+from ..io import output_path, replacing
 
 __all__ = ["METHOD_COLORS", "METHOD_MARKERS", "METHOD_LABELS", "use_study_style", "save_figure"]
 
@@ -36,12 +36,12 @@ def use_study_style() -> None:
 
 
 def save_figure(fig, name: str, folder=None, *, formats=("png", "svg")) -> list[Path]:
-    """Write ``figures/<name>.png`` and ``.svg`` without run-dependent metadata.
+    """Write ``figures/<name>.png`` and ``.svg`` (:func:`~stereocal.io.output_path`) without run-dependent metadata.
 
     Figures drawn over photographs are better kept as PNG only (``formats=("png",)``):
     an SVG would embed the picture as a bitmap anyway, several times larger.
     """
-    folder = Path(folder) if folder is not None else study_path("figures")
+    folder = Path(folder) if folder is not None else output_path("figures")
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     meta = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}

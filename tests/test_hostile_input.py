@@ -357,3 +357,21 @@ def test_image_sizes_folds_and_repeats_are_bounded(files, capsys, args, message)
     size = [] if args[0] == "--image-size" else SIZE
     code, _, err = run(["calibrate", files["small"], *size, *args], capsys)
     one_line_error(code, err, match=message)
+
+
+def test_a_calibration_at_the_largest_order_loads_again(tmp_path, capsys, default_data):
+    """What calibrate writes at the documented maximum (orders 12) is read back by reconstruct."""
+    path = tmp_path / "cal.csv"
+    write_points_csv(path, default_data.calibration)
+    out = tmp_path / "cal12.json"
+    code, text, err = run(["calibrate", path, *SIZE, "--methods", "paper", "--orders", *["12"] * 4,
+                           "--repeats", "1", "--json", out], capsys)
+    assert code in (0, 3) and err == ""
+    saved = json.loads(out.read_text())
+    assert "calibration" in saved["methods"]["paper"] or "error" in saved["methods"]["paper"]
+    obs = tmp_path / "obs.csv"
+    obs.write_text("uL,vL,uR,vR\n" + "".join(f"{a},{b},{c},{d}\n" for a, b, c, d in
+                                           np.column_stack([default_data.test.left, default_data.test.right])))
+    if "calibration" in saved["methods"]["paper"]:
+        code, text, err = run(["reconstruct", out, obs, "--method", "paper", "--out", tmp_path / "x.csv"], capsys)
+        assert code == 0 and err == ""

@@ -22,7 +22,7 @@ from .polynomial import MAX_ORDER, check_order
 from .io import (check_output_path, read_json, read_observations_csv, read_points_csv, write_columns_csv,
                  write_json)
 from .report import DEFAULT_METHODS, FIT_COST, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report
-from .saved import read_calibration, reconstruct_observations
+from .saved import COVARIANCE_COLUMNS, covariance_columns, read_calibration, reconstruct_observations
 from .validation import as_image_sizes
 
 __all__ = ["main", "build_parser"]
@@ -87,6 +87,9 @@ def _add_calibrate(sub) -> None:
                      help="calibrate on every point of POINTS and report the errors of these points "
                           "(same columns) instead of cross-validating")
     cal.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the fold draws (default 0)")
+    cal.add_argument("--pixel-sigma", nargs="+", type=float, metavar="S",
+                     help="pixel noise (px) of the calibration points, one value or one per camera, for the "
+                          "propagated uncertainty (default: estimated from each calibration's residuals)")
     cal.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -170,7 +173,7 @@ def _calibrate(args) -> int:
         warnings.simplefilter("ignore")
         result = calibration_report(points, image_size=sizes, methods=names, folds=args.folds, repeats=args.repeats,
                                     seed=args.seed, test=test, orders=args.orders, source=args.points,
-                                    progress=progress)
+                                    progress=progress, pixel_sigma=args.pixel_sigma)
     if test is not None:
         result["evaluation"]["test"] = str(args.test)
     if args.json:  # first: a closed stdout (| head) must not lose it
@@ -218,10 +221,11 @@ def _reconstruct(args) -> int:
         raise StereocalError("calibration: a single camera cannot reconstruct 3-D points")
     result = reconstruct_observations(saved, args.method, pixels)
     X = result["X"]
-    added = ["X", "Y", "Z"] + [f"residual_{name}_px" for name in result["residuals"]]
+    added = ["X", "Y", "Z"] + list(COVARIANCE_COLUMNS) + [f"residual_{name}_px" for name in result["residuals"]]
     added += ["outside_calibrated_region"] * (result["outside"] is not None) + ["not_reconstructed_because"]
     others, renamed = _renamed(others, added)
     columns = {**others, "X": X[:, 0], "Y": X[:, 1], "Z": X[:, 2]}
+    columns.update(covariance_columns(result.get("covariance"), len(X)))
     columns.update({f"residual_{name}_px": r for name, r in result["residuals"].items()})
     if result["outside"] is not None:
         columns["outside_calibrated_region"] = ["1" if o else "0" for o in result["outside"]]
@@ -236,7 +240,9 @@ def _reconstruct(args) -> int:
               if missing > unseen else "")
            + (f"; {int(outside.sum())} outside the calibrated image region (the correction extrapolates there)"
               if outside is not None and outside.any() else "")
-           + (f"; input column(s) renamed: {', '.join(renamed)}" if renamed else ""))
+           + (f"; input column(s) renamed: {', '.join(renamed)}" if renamed else "")
+           + ("" if result.get("covariance") is not None else
+              f"; {args.method} has no propagated uncertainty: the covariance columns are empty"))
     return 0
 
 

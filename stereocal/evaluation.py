@@ -220,6 +220,7 @@ class HeldOut:
     draws: np.ndarray
     scheme: object
     failed: tuple = ()
+    mahalanobis: np.ndarray | None = None  # (R, N): each error's squared Mahalanobis distance, if propagated
 
     @property
     def name(self) -> str:
@@ -263,12 +264,17 @@ class HeldOut:
             rms = self.rms_by_draw
             out["rms_by_draw"] = [float(x) for x in rms]
             out["rms_range"] = [float(np.nanmin(rms)), float(np.nanmax(rms))]
+        if self.mahalanobis is not None and np.isfinite(self.mahalanobis).any():
+            from .uncertainty import CHI2_95
+
+            d2 = self.mahalanobis[np.isfinite(self.mahalanobis)]
+            out["coverage95"] = float(np.mean(d2 <= CHI2_95[self.draws.shape[2]]))
         return out
 
 
 def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats: int | None = None,
                     seed: int = 0, scheme: Scheme | None = None, quiet: bool = True,
-                    progress: Callable | None = None) -> HeldOut:
+                    progress: Callable | None = None, covariance: Callable | None = None) -> HeldOut:
     """Every point's error from calibrations fitted on the other folds, over repeated fold draws.
 
     Parameters
@@ -284,6 +290,10 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats:
         The :func:`evaluation_scheme` (or pass ``scheme`` itself).
     progress : callable, optional
         Called after each fold.
+    covariance : callable, optional
+        ``covariance(model, training_points, held_points) -> (N_held, 3, 3)``: each
+        held-out point's propagated covariance (:mod:`stereocal.uncertainty`); the
+        squared Mahalanobis distance of its error is then kept (``HeldOut.mahalanobis``).
 
     A fold that cannot be fitted is recorded in ``failed`` and its points get
     NaN errors in that draw; the others still count.
@@ -291,6 +301,7 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats:
     n = len(points)
     scheme = scheme or evaluation_scheme(n, folds=folds, repeats=repeats, seed=seed)
     draws = np.full((scheme.repeats, n, residual_dimension(points)), np.nan)
+    d2 = np.full((scheme.repeats, n), np.nan) if covariance is not None else None
     failed = []
     with warnings.catch_warnings():
         if quiet:
@@ -298,12 +309,18 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats:
         for r, held in scheme.splits():
             train = np.setdiff1d(np.arange(n), held)
             try:
-                draws[r, held] = point_errors(fit(points.subset(train)), points.subset(held))
+                model = fit(points.subset(train))
+                draws[r, held] = point_errors(model, points.subset(held))
+                if covariance is not None:
+                    from .uncertainty import mahalanobis_squared
+
+                    cov = covariance(model, points.subset(train), points.subset(held))
+                    d2[r, held] = mahalanobis_squared(draws[r, held], cov)
             except FIT_FAILURES as exc:
                 failed.append(f"calibrating on {len(train)} of the {n} points: {exc}")
             if progress is not None:
                 progress()
-    return HeldOut(draws, scheme, tuple(failed))
+    return HeldOut(draws, scheme, tuple(failed), d2)
 
 
 def errors_on_test_set(model, test) -> HeldOut:

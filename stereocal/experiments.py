@@ -21,7 +21,7 @@ from .evaluation import error_statistics
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "scan_options", "extrapolation_split",
            "off_surface_split", "scan_transform",
-           "selection_bias", "summarise_selection_bias", "fig4_readings"]
+           "selection_bias", "summarise_selection_bias", "fig4_readings", "propagation_monte_carlo"]
 
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
@@ -256,4 +256,72 @@ def summarise_selection_bias(bias: pd.DataFrame) -> pd.DataFrame:
                                                picked_best=("picked_best", "mean")).reset_index()
     out["optimism (%)"] = 100 * out["gap"] / out["held_out"]
     out["optimism sd (%)"] = 100 * out["gap_sd"] / out["held_out"]
+    return out
+
+
+def _centre(M: np.ndarray) -> np.ndarray:
+    """The camera centre of a projection matrix: ``-M3^-1 m4``."""
+    return -np.linalg.solve(M[:, :3], M[:, 3])
+
+
+def _centre_covariance(M: np.ndarray, cov_M: np.ndarray) -> np.ndarray:
+    """First-order covariance of the camera centre from that of ``vec(M)`` (central differences)."""
+    G = np.zeros((3, 12))
+    for j in range(12):
+        h = 1e-7 * max(abs(M.flat[j]), 1e-3 * np.abs(M).max())
+        plus, minus = M.copy(), M.copy()
+        plus.flat[j] += h
+        minus.flat[j] -= h
+        G[:, j] = (_centre(plus) - _centre(minus)) / (2 * h)
+    return G @ cov_M @ G.T
+
+
+def propagation_monte_carlo(seeds: Sequence[int], *, method: str = "paper", lens: float = 0.0,
+                            base: Scenario = Scenario(n_test=0), every: int = 15, **options) -> dict:
+    """Draws of a fixed rig (new noise each seed), each calibrated, propagated
+    (:mod:`stereocal.uncertainty`) and judged on the same test points (every ``every``-th point
+    of the half-shifted grid, noise of their own).
+
+    Returns per-point sums over the draws (``n``, ``sum_e`` (P, 3), ``sum_ee`` (P, 3, 3),
+    ``sum_cov`` (P, 3, 3) propagated, ``inside95`` (P,) counts of errors inside the 95 %
+    ellipsoid) and, for the paper's method, the first step's camera centres: their errors
+    ``centre_error`` (draws, cameras, 3) and propagated covariances ``centre_cov``
+    (draws, cameras, 3, 3). Sums add across calls, so chunks of seeds can run apart.
+    """
+    from .correction import PaperCamera
+    from .uncertainty import CHI2_95, camera_uncertainty, dlt_jacobian, mahalanobis_squared, point_covariances
+
+    out = None
+    centre_error, centre_cov = [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for seed in seeds:
+            data = generate(replace(scenario_with(base, "lens", lens), seed=int(seed)))
+            test = data.test.subset(np.arange(0, len(data.test), every))
+            model = fit_method(method, data.calibration, image_size=data.scenario.image_size, **options)
+            sigma = data.scenario.noise_sigma
+            uncs = [camera_uncertainty(cam, *data.calibration.view(c), sigma) for c, cam in enumerate(model.cameras)]
+            X, C = point_covariances(model, uncs, test.pixels)
+            e = X - test.world
+            inside = mahalanobis_squared(e, C) <= CHI2_95[3]
+            if out is None:
+                P = len(test)
+                out = {"n": 0, "sum_e": np.zeros((P, 3)), "sum_ee": np.zeros((P, 3, 3)), "sum_cov": np.zeros((P, 3, 3)),
+                       "inside95": np.zeros(P)}
+            out["n"] += 1
+            out["sum_e"] += e
+            out["sum_ee"] += np.einsum("ni,nj->nij", e, e)
+            out["sum_cov"] += C
+            out["inside95"] += inside
+            if all(isinstance(c, PaperCamera) for c in model.cameras):
+                errs, covs = [], []
+                for c, (cam, truth) in enumerate(zip(model.cameras, (data.left, data.right))):
+                    world, uv = data.calibration.view(c)
+                    J = dlt_jacobian(world[cam.central], uv[cam.central], cam.M_initial, "m34")
+                    errs.append(_centre(cam.M_initial) - truth.center)
+                    covs.append(_centre_covariance(cam.M_initial, sigma**2 * J @ J.T))
+                centre_error.append(errs)
+                centre_cov.append(covs)
+    if centre_error:
+        out["centre_error"], out["centre_cov"] = np.array(centre_error), np.array(centre_cov)
     return out

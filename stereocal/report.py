@@ -22,6 +22,7 @@ from .evaluation import (FIT_FAILURES, errors_on_test_set, evaluation_scheme, he
                          reprojection_residuals)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, method_fitter
+from .uncertainty import mahalanobis_squared, point_covariances, rig_uncertainties, supports
 from .validation import DuplicatePointsError, as_image_sizes
 
 __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibration_report", "format_report",
@@ -143,7 +144,27 @@ def _errors_entry(result, points, key: str) -> dict:
     return entry
 
 
-def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) -> dict:
+def _covariance_of(sigma):
+    """``covariance(model, training, held)`` of :func:`~stereocal.evaluation.held_out_errors`: each held-out
+    point's propagated 3-D covariance, the noise ``sigma`` given or estimated from the training residuals."""
+    def covariance(model, train, held):
+        return point_covariances(model, rig_uncertainties(model, train, sigma), held.pixels)[1]
+    return covariance
+
+
+def _uncertainty_entry(model, points, sigma) -> dict | None:
+    """What ``reconstruct`` needs to give every point its covariance: each camera's parameter covariance
+    and the pixel noise it assumes (estimated from the residuals unless given)."""
+    try:
+        uncs = rig_uncertainties(model, points, sigma)
+    except (StereocalError, np.linalg.LinAlgError):
+        return None
+    return {"source": "given (--pixel-sigma)" if sigma is not None else
+            "estimated from the calibration residuals, degrees of freedom counted (includes any misfit of the model)",
+            "cameras": [u.to_dict() for u in uncs]}
+
+
+def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress, sigma=None) -> dict:
     if progress is not None:  # each step weighed by its method's cost
         progress = functools.partial(progress, FIT_COST.get(name, 1))
     fit = method_fitter(name, image_size=sizes, **options)
@@ -154,8 +175,17 @@ def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) 
     finally:
         if progress:
             progress()
+    propagated = supports(model) and points.n_cameras >= 2
     if test is not None:
-        entry = _errors_entry(errors_on_test_set(model, test), test, "test")
+        result = errors_on_test_set(model, test)
+        if propagated:
+            try:
+                cov = point_covariances(model, rig_uncertainties(model, points, sigma), test.pixels)[1]
+                result = type(result)(result.draws, result.scheme, result.failed,
+                                      mahalanobis_squared(result.draws[0], cov)[None])
+            except (StereocalError, np.linalg.LinAlgError):
+                pass
+        entry = _errors_entry(result, test, "test")
         if entry["test"]["n"] == 0:
             return {"error": "no test point could be evaluated (none is seen by two cameras, or the model cannot "
                              "project any)"}
@@ -163,7 +193,8 @@ def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) 
         if outside is not None:
             entry["test"]["outside_calibrated_region"] = int(outside.sum())
     else:
-        result = held_out_errors(fit, points, scheme=scheme, progress=progress)
+        result = held_out_errors(fit, points, scheme=scheme, progress=progress,
+                                 covariance=_covariance_of(sigma) if propagated else None)
         if len(result.failed) == result.n_folds:
             return {"error": f"no cross-validation fold could be fitted ({result.failed[0]})"}
         entry = _errors_entry(result, points, "held_out")
@@ -175,6 +206,11 @@ def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress) 
     entry["orders"] = model.orders_text(points.names) or None
     entry["notes"] = list(model.notes)
     entry["calibration"] = model.to_dict()
+    if supports(model):
+        uncertainty = _uncertainty_entry(model, points, sigma)
+        if uncertainty is not None:
+            entry["calibration"]["uncertainty"] = uncertainty
+            entry["pixel_sigma"] = {n or "1": u["sigma"] for n, u in zip(points.names, uncertainty["cameras"])}
     return entry
 
 
@@ -191,7 +227,7 @@ def outside_calibrated_region(model: RigModel, points) -> np.ndarray | None:
 
 
 def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=None, repeats=None, seed: int = 0,
-                       test=None, orders=None, source: str = "points", progress=None) -> dict:
+                       test=None, orders=None, source: str = "points", progress=None, pixel_sigma=None) -> dict:
     """Fit each method, judge it on held-out points, and describe the result (JSON-ready).
 
     Parameters
@@ -210,6 +246,11 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
         A separate test set (same cameras): its errors replace cross-validation.
     orders : sequence of int, optional
         Fixed orders of the paper's method, ``P, Q`` per camera.
+    pixel_sigma : float or sequence of float, optional
+        The pixel noise (px) of the calibration points, one value or one per
+        camera, for the propagated uncertainty of the linear model, the paper's
+        method and the improved variant (:mod:`stereocal.uncertainty`); by default
+        estimated per camera from each calibration's residuals.
     progress : callable, optional
         Called after each fit (one per method, plus one per fold of every draw) with its
         weight, the method's :data:`FIT_COST`.
@@ -223,16 +264,23 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
         scheme = None if test is not None else evaluation_scheme(len(points), folds=folds, repeats=repeats, seed=seed)
     except InputError as exc:
         raise InputError(f"--{exc}") from None
+    if pixel_sigma is not None:
+        values = np.atleast_1d(np.asarray(pixel_sigma, dtype=float))
+        if values.ndim != 1 or len(values) not in (1, points.n_cameras) or not (np.isfinite(values).all()
+                                                                              and (values > 0).all()):
+            raise InputError(f"--pixel-sigma: expected one positive noise (px), or one per camera "
+                             f"({points.n_cameras}), got {pixel_sigma!r}")
+        pixel_sigma = list(np.broadcast_to(values, points.n_cameras))
     dlt = linear_diagnostics(points)
     result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,
               "cameras": list(points.names), "image_size": [list(s) for s in sizes],
               "unit": "px" if points.n_cameras == 1 else "world",
               "evaluation": {"scheme": "test set", "n_test": len(test)} if test is not None else scheme.to_dict(),
-              "linear_diagnostics": dlt, "notes": [], "methods": {}}
+              "linear_diagnostics": dlt, "notes": [], "methods": {}, "pixel_sigma_given": pixel_sigma is not None}
     for name in methods:
         opts = {"orders": tuple(orders)} if orders is not None and name == "paper" else {}
         result["methods"][name] = _method_entry(name, points, sizes=sizes, scheme=scheme, test=test,
-                                                options=opts, dlt=dlt, progress=progress)
+                                                options=opts, dlt=dlt, progress=progress, sigma=pixel_sigma)
     result["notes"] = _notes(result, points)
     return result
 
@@ -283,6 +331,11 @@ def format_report(result: dict) -> list[str]:
         if s.get("outside_calibrated_region"):
             tail.append(f"{name}: {s['outside_calibrated_region']} of {s['n']} test point(s) lie outside the image "
                         "region the calibration points cover: the polynomial correction extrapolates there")
+        if "coverage95" in s:
+            sig = ", ".join(f"{k} {v:.3g}" for k, v in e.get("pixel_sigma", {}).items())
+            tail.append(f"{name}: the propagated 95 % ellipsoids hold {100 * s['coverage95']:.1f} % of the "
+                        f"{'test' if 'test' in e else 'held-out'} points (pixel noise {sig} px"
+                        f"{'' if result.get('pixel_sigma_given') else ', from the residuals'})")
         if s.get("failed_folds"):
             tail.append(f"{name}: {s['failed_folds']} of {s['folds']} folds could not be fitted (statistics over "
                         f"the rest); first: {s['failures'][0]}")

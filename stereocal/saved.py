@@ -22,7 +22,8 @@ from .linear import normalize_projection
 from .methods import RigModel, camera_from_dict
 from .report import FORMAT
 
-__all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS"]
+__all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS", "COVARIANCE_COLUMNS",
+           "covariance_columns"]
 
 #: Most cameras a saved calibration may have.
 MAX_CAMERAS = 64
@@ -32,12 +33,14 @@ _SAME_CAMERA = 1e-9
 
 @dataclass(frozen=True)
 class SavedCalibration:
-    """A validated calibration file: camera names and, per method, its rig or why it failed."""
+    """A validated calibration file: camera names and, per method, its rig (and its cameras'
+    parameter covariances, where the method has them) or why it failed."""
 
     names: tuple
     models: dict
     failures: dict
     source: str
+    uncertainties: dict = None
 
     def model(self, method: str) -> RigModel:
         """The rig of ``method``, or :class:`InputError` saying why there is none."""
@@ -98,7 +101,7 @@ def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
     methods = obj.get("methods")
     if not isinstance(methods, dict) or not methods:
         _fail(source, "methods", "expected an object of methods")
-    models, failures = {}, {}
+    models, failures, uncertainties = {}, {}, {}
     for method, entry in methods.items():
         if not isinstance(entry, dict):
             _fail(source, f"methods.{method}", f"expected an object, got {type(entry).__name__}")
@@ -106,7 +109,45 @@ def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
             failures[method] = str(entry.get("error", "no result"))[:500]
             continue
         models[method] = _rig(method, entry, names, source)
-    return SavedCalibration(names, models, failures, source)
+        if entry["calibration"].get("uncertainty") is not None:
+            uncertainties[method] = _uncertainties(method, entry["calibration"]["uncertainty"], models[method], source)
+    return SavedCalibration(names, models, failures, source, uncertainties)
+
+
+def _uncertainties(method: str, d, model: RigModel, source: str) -> list:
+    """The cameras' parameter covariances of a method, validated against its cameras' parameter counts."""
+    from .uncertainty import CameraUncertainty, supports
+
+    cams = d.get("cameras") if isinstance(d, dict) else None
+    if not supports(model) or not isinstance(cams, list) or len(cams) != len(model.cameras):
+        _fail(source, f"methods.{method}.calibration.uncertainty", "expected one entry per camera of a method "
+              "with a propagation (linear, paper, improved)")
+    out = []
+    for k, (cam, entry) in enumerate(zip(model.cameras, cams)):
+        n = 12 + (len(cam.error_model.du.coef) + len(cam.error_model.dv.coef) if hasattr(cam, "error_model") else 0)
+        try:
+            out.append(CameraUncertainty.from_dict(entry, n))
+        except InputError as exc:
+            raise InputError(f"{source}: methods.{method}.calibration.uncertainty, camera {k + 1}: {exc}") from None
+    return out
+
+
+#: The columns ``reconstruct`` writes for each point's covariance (world units squared) and ``sigma``,
+#: the square root of its largest eigenvalue (world units).
+COVARIANCE_COLUMNS = ("cov_XX", "cov_XY", "cov_XZ", "cov_YY", "cov_YZ", "cov_ZZ", "sigma")
+
+
+def covariance_columns(cov, n: int) -> dict:
+    """The :data:`COVARIANCE_COLUMNS` of ``(N, 3, 3)`` covariances (empty fields without them)."""
+    if cov is None:
+        return {name: np.full(n, np.nan) for name in COVARIANCE_COLUMNS}
+    out = {f"cov_{'XYZ'[i]}{'XYZ'[j]}": cov[:, i, j] for i in range(3) for j in range(i, 3)}
+    finite = np.isfinite(cov).all(axis=(1, 2))
+    sigma = np.full(n, np.nan)
+    if finite.any():
+        sigma[finite] = np.sqrt(np.maximum(np.linalg.eigvalsh(cov[finite])[:, -1], 0.0))
+    out["sigma"] = sigma
+    return out
 
 
 def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> dict:
@@ -116,7 +157,9 @@ def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> di
     see a point. Returns ``X`` ``(N, 3)``, ``residuals`` (per camera name, the
     reprojection residual in px, in the observed image), ``outside`` (per row,
     outside the image region a camera's polynomial was fitted on; None for
-    models without one) and ``why`` (per row, why it has no point, or "").
+    models without one), ``why`` (per row, why it has no point, or "") and
+    ``covariance`` (per row, the propagated ``(3, 3)`` covariance; None for a
+    method without propagation).
     """
     model = saved.model(method)
     if len(model.cameras) < 2:
@@ -142,4 +185,12 @@ def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> di
     why[~np.isfinite(X).all(axis=1)] = "the rays do not meet at one point (coincident rays, or a correction that "\
                                        "does not hold there)"
     why[seen.sum(axis=0) < 2] = "seen by fewer than two cameras"
-    return {"X": X, "residuals": residuals, "outside": outside, "why": why}
+    covariance = None
+    if (saved.uncertainties or {}).get(method) is not None:
+        from .uncertainty import point_covariances
+
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            _, covariance = point_covariances(model, saved.uncertainties[method], pixels)
+        covariance[~np.isfinite(X).all(axis=1)] = np.nan
+    return {"X": X, "residuals": residuals, "outside": outside, "why": why, "covariance": covariance}

@@ -89,8 +89,12 @@ def test_reconstruct_from_the_json_gives_the_points_of_calibrate(tmp_path, small
         assert code == 0 and "26 of 26 points" in text
         rows = xyz.read_text().splitlines()
         extra = ",outside_calibrated_region" if name == "paper" else ""
-        assert rows[0] == "id,X,Y,Z,residual_L_px,residual_R_px" + extra + ",not_reconstructed_because"
+        cov = "cov_XX,cov_XY,cov_XZ,cov_YY,cov_YZ,cov_ZZ,sigma"
+        assert rows[0] == f"id,X,Y,Z,{cov},residual_L_px,residual_R_px" + extra + ",not_reconstructed_because"
         assert rows[1].startswith("p0,")
+        sigma = rows[1].split(",")[10]
+        assert (sigma == "") == (name == "opencv")  # a propagated uncertainty for linear and paper only
+        assert ("no propagated uncertainty" in text) == (name == "opencv")
         got = np.array([[float(x) for x in r.split(",")[1:4]] for r in rows[1:]])
         inside = fit_method(name, pts, image_size=(3026, 2166), **opts).reconstruct_points(pts)
         assert np.abs(got - inside).max() <= 1e-9 * np.abs(inside).max()

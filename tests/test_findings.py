@@ -60,7 +60,7 @@ def test_a_rerun_reproduces_the_committed_runs(runs, table):
     the 30-seed interval: a bootstrap over 3 seeds underestimates the spread, and 9 of these 40 rows
     would fall outside. What the rerun can promise is that the table is what the code computes.)"""
     keys = ["fig4", "lens-0.2", "off-20"]
-    fresh = run_all(0, n_seeds=3, synthetic=keys, selection=[], real=[], jobs=1)["seeds"]
+    fresh = run_all(0, n_seeds=3, synthetic=keys, selection=[], real=[], uncertainty=[], jobs=1)["seeds"]
     committed = runs["seeds"]
     key = ["setting", "seed", "method", "statistic"]
     merged = fresh.merge(committed, on=key, suffixes=("", "_committed"))

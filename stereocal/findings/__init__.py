@@ -35,7 +35,8 @@ __all__ = ["ROW_COLUMNS", "RowSpec", "row_specs", "compute_rows", "run_all", "N_
            "statements_markdown", "stated_ids", "rows_frame", "seed_summary", "held_out_table"]
 
 #: The run tables and their file names in ``data/``.
-RUN_TABLES = {"seeds": "findings_seeds.csv", "points": "findings_points.csv", "draws": "findings_draws.csv"}
+RUN_TABLES = {"seeds": "findings_seeds.csv", "points": "findings_points.csv", "draws": "findings_draws.csv",
+              "uncertainty": "findings_uncertainty.csv"}
 
 
 def _name(master_seed: int) -> str:

@@ -12,10 +12,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 
-from ..verdict import compare_points, compare_seeds, mean_over_seeds
-from .settings import EXTENTS, LENSES, NOISES, OFF_FACES, REAL, setting_text
+from ..verdict import compare_points, compare_seeds, mean_over_seeds, verdict_of
+from .settings import EXTENTS, LENSES, NOISES, OFF_FACES, REAL, UNCERTAINTY, setting_text
+
+
+def mean_over_points(values):
+    """The mean of a per-point quantity with a bootstrap interval over the points (:func:`mean_over_seeds`)."""
+    return mean_over_seeds(values)
 
 __all__ = ["RowSpec", "ROW_COLUMNS", "row_specs", "compute_rows", "LABELS"]
 
@@ -70,7 +76,7 @@ def _ratio_rows(finding, setting, pairs, statistic="mean_dist"):
 
 def row_specs() -> list[RowSpec]:
     """Every row of the findings table."""
-    return _synthetic_rows() + _selection_rows() + _real_rows()
+    return _synthetic_rows() + _selection_rows() + _real_rows() + _uncertainty_rows()
 
 
 def _synthetic_rows() -> list[RowSpec]:
@@ -148,6 +154,57 @@ def _real_rows() -> list[RowSpec]:
     return rows
 
 
+_POINT_STATISTICS = {
+    "trace_ratio": "Monte Carlo / propagated variance (trace of the 3-D covariance) of each test point",
+    "within_3se": "share of test points whose Monte Carlo variance is within 3 standard errors of the propagated",
+    "mse": "mean squared 3-D error of the test points (mm^2)",
+    "variance": "its variance part: the propagated covariance's trace (mm^2)",
+    "bias2": "its bias part: the squared mean error, less the noise of that mean (mm^2)",
+}
+
+
+def _uncertainty_rows() -> list[RowSpec]:
+    rows = []
+    for key, u in UNCERTAINTY.items():
+        for m in u.methods:
+            rows.append(RowSpec("uncertainty", key, m, None, "coverage95",
+                                what=f"{LABELS.get(m, m)}: share of test points inside their propagated 95 % ellipsoid"))
+            rows += [RowSpec("uncertainty", key, m, None, f"pt:{stat}", what=f"{LABELS.get(m, m)}: {text}")
+                     for stat, text in _POINT_STATISTICS.items()]
+        if "paper" in u.methods:
+            for side in "LR":
+                rows += [RowSpec("uncertainty", key, "paper", None, f"centre_{what}_{side}",
+                                 what=f"camera {side}, first step's camera centre: {text}")
+                         for what, text in (("error", "mean error (mm)"), ("sd", "propagated standard deviation (mm)"),
+                                            ("ex", "mean X error (mm): its bias"), ("ey", "mean Y error (mm)"),
+                                            ("ez", "mean Z error (mm)"))]
+    return rows
+
+
+def _point_statistic(table: pd.DataFrame, statistic: str) -> np.ndarray:
+    """Per test point, from the summed draws of :func:`~.runs.uncertainty_records`."""
+    n = table["n"].to_numpy(float)
+    mean = np.column_stack([table[f"e{i}"] / n for i in range(3)])
+    second = np.zeros((len(table), 3, 3))
+    prop = np.zeros((len(table), 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            second[:, i, j] = second[:, j, i] = table[f"ee{i}{j}"] / n
+            prop[:, i, j] = prop[:, j, i] = table[f"cov{i}{j}"] / n
+    emp = (second - np.einsum("ni,nj->nij", mean, mean)) * (n / (n - 1))[:, None, None]
+    tr_emp, tr_prop = np.trace(emp, axis1=1, axis2=2), np.trace(prop, axis1=1, axis2=2)
+    if statistic == "trace_ratio":
+        return tr_emp / tr_prop
+    if statistic == "within_3se":  # var(trace S) = 2 tr(C^2) / (n - 1) for Gaussian errors
+        se = np.sqrt(2 * np.einsum("nij,nij->n", emp, emp) / (n - 1))
+        return (np.abs(tr_emp - tr_prop) < 3 * se).astype(float)
+    if statistic == "mse":
+        return np.trace(second, axis1=1, axis2=2)
+    if statistic == "variance":
+        return tr_prop
+    return np.einsum("ni,ni->n", mean, mean) - tr_emp / n  # bias2
+
+
 def _scheme(name: str) -> str:
     return {"leave-one-out": "loo", "test set": "fixed split"}.get(name, "repeated k-fold" if " x " in name
                                                                    else "k-fold")
@@ -175,6 +232,17 @@ def _row(spec: RowSpec, runs: dict) -> dict:
         return {**base, "statistic": c.statistic, "estimate": c.estimate, "low": c.low, "high": c.high, "n": n,
                 "scheme": scheme, "verdict": c.verdict, "draw_low": c.draw_low, "draw_high": c.draw_high,
                 "n_points": c.n}
+    if spec.statistic.startswith("pt:"):
+        u = runs["uncertainty"]
+        here = u[(u["setting"] == spec.setting) & (u["method"] == spec.a)]
+        stat = spec.statistic[3:]
+        values = _point_statistic(here, stat)
+        c = mean_over_points(values)
+        ratio = stat == "trace_ratio"
+        verdict = verdict_of(c.low, c.high) if ratio else ""
+        return {**base, "statistic": f"{stat}: mean over test points, bootstrap over points", "estimate": c.estimate,
+                "low": c.low, "high": c.high, "n": int(here["n"].iloc[0]), "scheme": "seeds", "verdict": verdict,
+                "n_points": len(values)}
     seeds = runs["seeds"]
     a = _seed_values(seeds, spec.setting, spec.a, spec.a_statistic or spec.statistic)
     if spec.b is None:

@@ -24,11 +24,12 @@ import numpy as np
 import pandas as pd
 
 from ..evaluation import error_statistics
-from ..experiments import extrapolation_split, off_surface_split, scenario_with, selection_bias
+from ..experiments import (extrapolation_split, off_surface_split, propagation_monte_carlo, scenario_with,
+                           selection_bias)
 from ..linear import decompose_projection, normalize_projection
 from ..methods import fit_method
 from ..scene import Scenario, generate
-from .settings import METHODS, REAL, SELECTION_SPACINGS, SYNTHETIC, seeds_of
+from .settings import METHODS, REAL, SELECTION_SPACINGS, SYNTHETIC, UNCERTAINTY, UNCERTAINTY_CHUNK, seeds_of
 
 __all__ = ["synthetic_records", "selection_records", "real_records", "run_all"]
 
@@ -106,6 +107,37 @@ def selection_records(spacing: float, seed: int) -> list[dict]:
     return out
 
 
+def uncertainty_records(key: str, seeds) -> tuple[list[dict], list[dict]]:
+    """One chunk of draws of an uncertainty setting: per draw the share of test points inside their
+    95 % ellipsoid (and, for the paper's method, the first step's camera-centre errors and propagated
+    standard deviations), and per test point the sums that the covariance checks add over chunks."""
+    setting = UNCERTAINTY[key]
+    per_draw, per_point = [], []
+    for method in setting.methods:
+        options = {"orders": (4, 4, 4, 4), "n_central": setting.n_central} if method == "paper" else {}
+        for seed in seeds:
+            r = propagation_monte_carlo([seed], method=method, lens=setting.lens, **options)
+            per_draw.append({"setting": key, "seed": int(seed), "method": method, "statistic": "coverage95",
+                             "value": float(r["inside95"].mean())})
+            if "centre_error" in r:
+                e, cov = r["centre_error"][0], r["centre_cov"][0]
+                for c, side in enumerate("LR"):
+                    for axis, name in enumerate("xyz"):
+                        per_draw.append({"setting": key, "seed": int(seed), "method": method,
+                                         "statistic": f"centre_e{name}_{side}", "value": float(e[c, axis])})
+                    per_draw.append({"setting": key, "seed": int(seed), "method": method,
+                                     "statistic": f"centre_sd_{side}", "value": float(np.sqrt(np.trace(cov[c])))})
+                    per_draw.append({"setting": key, "seed": int(seed), "method": method,
+                                     "statistic": f"centre_error_{side}", "value": float(np.linalg.norm(e[c]))})
+            for p in range(len(r["inside95"])):
+                row = {"setting": key, "method": method, "point": p, "n": r["n"], "inside95": r["inside95"][p]}
+                row.update({f"e{i}": r["sum_e"][p, i] for i in range(3)})
+                row.update({f"ee{i}{j}": r["sum_ee"][p, i, j] for i in range(3) for j in range(i, 3)})
+                row.update({f"cov{i}{j}": r["sum_cov"][p, i, j] for i in range(3) for j in range(i, 3)})
+                per_point.append(row)
+    return per_draw, per_point
+
+
 def _real_points(setting):
     from ..real import REAL_DATA_SETS, level_splits
 
@@ -151,7 +183,7 @@ def real_records(key: str, master_seed: int) -> tuple[list[dict], list[dict]]:
 
 
 def run_all(master_seed: int = 0, *, n_seeds: int | None = None, jobs: int = 2, synthetic=None, selection=None,
-            real=None, progress: bool = False) -> dict[str, pd.DataFrame]:
+            real=None, uncertainty=None, progress: bool = False) -> dict[str, pd.DataFrame]:
     """Run the settings for one master seed: every one by default, or those named in ``synthetic``
     (keys of :data:`~.settings.SYNTHETIC`), ``selection`` (grid spacings) and ``real`` (keys of
     :data:`~.settings.REAL`); ``n_seeds`` seeds per synthetic setting.
@@ -164,14 +196,24 @@ def run_all(master_seed: int = 0, *, n_seeds: int | None = None, jobs: int = 2, 
     synthetic = list(SYNTHETIC) if synthetic is None else list(synthetic)
     selection = list(SELECTION_SPACINGS) if selection is None else list(selection)
     real = list(REAL) if real is None else list(real)
+    uncertainty = list(UNCERTAINTY) if uncertainty is None else list(uncertainty)
+    chunks = [(key, list(range(10_000 * master_seed + k, 10_000 * master_seed + min(k + UNCERTAINTY_CHUNK, n))))
+              for key in uncertainty
+              for n in [UNCERTAINTY[key].draws if n_seeds is None else n_seeds] for k in range(0, n, UNCERTAINTY_CHUNK)]
     tasks = ([delayed(real_records)(key, master_seed) for key in real]
+             + [delayed(uncertainty_records)(key, draws) for key, draws in chunks]
              + [delayed(synthetic_records)(key, seed) for key in synthetic for seed in seeds]
              + [delayed(selection_records)(float(s), seed) for s in selection for seed in seeds])
     results = Parallel(n_jobs=jobs, verbose=5 if progress else 0)(tasks)
-    real_out, rest = results[:len(real)], results[len(real):]
-    seeds_table = pd.DataFrame([r for part in rest for r in part],
+    real_out = results[:len(real)]
+    unc_out = results[len(real):len(real) + len(chunks)]
+    rest = results[len(real) + len(chunks):]
+    seeds_table = pd.DataFrame([r for part in rest for r in part] + [r for part, _ in unc_out for r in part],
                                columns=["setting", "seed", "method", "statistic", "value"])
+    unc_points = pd.DataFrame([r for _, part in unc_out for r in part])
+    if len(unc_points):
+        unc_points = unc_points.groupby(["setting", "method", "point"], sort=False).sum().reset_index()
     points = pd.DataFrame([r for part, _ in real_out for r in part],
                           columns=["setting", "scheme", "point", "method", "value"])
     draws = pd.DataFrame([r for _, part in real_out for r in part], columns=["setting", "draw", "method", "value"])
-    return {"seeds": seeds_table, "points": points, "draws": draws}
+    return {"seeds": seeds_table, "points": points, "draws": draws, "uncertainty": unc_points}

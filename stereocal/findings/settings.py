@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["METHODS", "BASIS_METHODS", "SyntheticSetting", "RealSetting", "SYNTHETIC", "REAL", "SELECTION_SPACINGS", "N_SEEDS",
+__all__ = ["METHODS", "BASIS_METHODS", "UncertaintySetting", "UNCERTAINTY", "UNCERTAINTY_CHUNK", "SyntheticSetting", "RealSetting", "SYNTHETIC", "REAL", "SELECTION_SPACINGS", "N_SEEDS",
            "seeds_of", "setting_text", "LENSES", "NOISES", "OFF_FACES", "EXTENTS"]
 
 #: Seeds per synthetic setting (the verdict rule resamples them).
@@ -119,6 +119,31 @@ REAL = {s.key: s for s in (
 )}
 
 
+@dataclass(frozen=True)
+class UncertaintySetting:
+    """A Monte Carlo check of the first-order propagation (:mod:`stereocal.uncertainty`): ``draws``
+    calibrations of the rig at lens factor ``lens``, each method at fixed orders 4/4 and its central
+    points as it picks them (``n_central`` requested)."""
+
+    key: str
+    lens: float
+    draws: int
+    methods: tuple = ("linear", "paper")
+    n_central: int = 21
+
+
+UNCERTAINTY = {s.key: s for s in (
+    UncertaintySetting("unc-lens-0", 0.0, 1000),
+    UncertaintySetting("unc-lens-0.2", 0.2, 200),
+    UncertaintySetting("unc-lens-0.5", 0.5, 200),
+    UncertaintySetting("unc-lens-1", 1.0, 200),
+    UncertaintySetting("unc-lens-0-n100", 0.0, 200, ("paper",), 100),
+    UncertaintySetting("unc-lens-1-n100", 1.0, 200, ("paper",), 100),
+)}
+#: Draws of an uncertainty setting run together in one task.
+UNCERTAINTY_CHUNK = 50
+
+
 def seeds_of(master_seed: int, n: int = N_SEEDS) -> list[int]:
     """The scenario seeds of a run: ``1000 * master_seed + k`` for ``k < n`` (disjoint across master seeds)."""
     return [1000 * int(master_seed) + k for k in range(n)]
@@ -131,6 +156,11 @@ def setting_text(key: str) -> str:
         spacing = {808: 12.5, 214: 25.0, 90: 40.0}[n]
         return (f"synthetic rig, default lens, noise 0.3 px, {n} calibration points ({spacing:g} mm grid); "
                 "orders chosen among 2-4 by each rule; judged on the half-shifted grid (all its points, own noise)")
+    if key in UNCERTAINTY:
+        u = UNCERTAINTY[key]
+        return (f"synthetic rig, lens {u.lens:g}x default, noise 0.3 px, grid 12.5 mm; orders 4/4 fixed, "
+                f"{u.n_central} central points requested; {u.draws} draws, each calibrated and propagated; test: every "
+                "15th half-shifted grid point")
     if key in SYNTHETIC:
         s = SYNTHETIC[key]
         test = {"grid": ("21 half-shifted grid points (the paper's protocol)" if s.n_test == 21

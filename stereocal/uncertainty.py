@@ -1,0 +1,424 @@
+"""First-order uncertainty of a calibration and of every point it reconstructs.
+
+Every step of the linear model and of the paper's method is a linear least-squares
+fit, so the propagation of pixel noise through them is exact to first order and
+cheap: each step's solution is differentiated with respect to the pixels it was
+fitted to (the implicit function theorem on its normal equations), and the steps
+are chained.
+
+For one camera with calibration pixels ``z = (u_1..u_N, v_1..v_N)`` of independent
+noise ``sigma`` (px, per coordinate), the parameters
+
+``phi = (vec M, a, b)``
+    ``M`` the projection matrix (12 entries, as the package scales it), and for
+    the paper's method the coefficients ``a`` of ``delta_u`` and ``b`` of
+    ``delta_v`` (eq. 7)
+
+get the covariance ``sigma^2 J J^T`` with ``J = d phi / d z``:
+
+* the linear model: ``M`` is the DLT (eq. 5) of all the points;
+* the paper's method (Section 4): ``M_initial`` is the DLT of the central points
+  (step 1); the targets ``delta = M_initial X - u`` (eq. 6) depend on the pixels
+  directly and through ``M_initial``; the polynomials (eq. 7) are fitted to them at
+  the noisy pixels (the design matrix moves with the pixels too); the corrected
+  points move with the pixels and the coefficients; ``M`` is refitted to them
+  (eq. 8). All the cross-covariances between ``M``, ``a`` and ``b`` follow from
+  the one Jacobian.
+
+A reconstructed point (eq. 9) then gets the covariance of its triangulation from
+the parameters of every camera (cameras independent: each has its own pixels)
+and from the noise of its own observed pixels.
+
+What is not propagated: the *choices* a method makes from the data (the number
+of central points step 1 grows to, the orders chosen by cross-validation, the
+improved variant's central points), which are discrete and held fixed; and the
+Hartley normalisation of the normalised DLT, held at its value (its effect on the
+solution is of second order on exact data).
+
+M and the polynomials share a gauge (notebook 07): the covariance of ``phi`` is
+singular in that direction, and only what does not depend on the gauge, points
+and projections, is validated (by Monte Carlo coverage, notebook 12).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .polynomial import design_from_exponents, design_gradients
+from .triangulation import triangulate
+from .validation import as_points
+
+__all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "point_covariances", "mahalanobis_squared",
+           "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95"]
+
+#: The 95 % quantile of the chi-square distribution with 3 (and 2) degrees of freedom.
+CHI2_95 = {3: 7.814727903251178, 2: 5.991464547107979}
+
+
+def _depths(M: np.ndarray, world: np.ndarray) -> np.ndarray:
+    return world @ M[2, :3] + M[2, 3]
+
+
+def _projection_gradients(M: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``d u / d vec(M)`` and ``d v / d vec(M)`` of ``project(M, X)`` for every point, each ``(N, 12)``."""
+    Xh = np.column_stack([world, np.ones(len(world))])
+    w = Xh @ M[2]
+    u, v = (Xh @ M[0]) / w, (Xh @ M[1]) / w
+    du, dv = np.zeros((len(world), 12)), np.zeros((len(world), 12))
+    du[:, 0:4] = Xh / w[:, None]
+    du[:, 8:12] = -(u / w)[:, None] * Xh
+    dv[:, 4:8] = Xh / w[:, None]
+    dv[:, 8:12] = -(v / w)[:, None] * Xh
+    return du, dv
+
+
+def _m34_jacobian(world: np.ndarray, pixels: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``d vec(M) / d z`` ``(12, 2N)`` of the paper's DLT (eq. 5, ``m34`` fixed), at its solution ``M``.
+
+    The 11 unknowns ``t`` solve ``A t = b`` by least squares, with the rows
+    ``[X 1 0 0 -u X]``, ``[0 0 X 1 -v X]`` and ``b = (u, v)``: the implicit
+    derivative of the normal equations, ``dt = -(A^T A)^-1 (dA^T r + A^T (dA t - db))``,
+    where a pixel moves one row: ``d row_u / d u = (0, ..., -X)`` and ``d b_u / d u = 1``.
+    ``M`` may carry the package's sign (``m34 = -1``).
+    """
+    n = len(world)
+    s = M[2, 3]
+    t = (M / s).ravel()[:11]
+    Xh = np.column_stack([world, np.ones(n)])
+    u, v = pixels[:, 0], pixels[:, 1]
+    A = np.zeros((2 * n, 11))
+    A[:n, 0:4] = Xh
+    A[n:, 4:8] = Xh
+    A[:n, 8:11] = -u[:, None] * world
+    A[n:, 8:11] = -v[:, None] * world
+    r = A @ t - np.concatenate([u, v])
+    scale = np.linalg.norm(A, axis=0)  # equilibrated: world in mm and pixels in the thousands
+    scale[scale == 0] = 1.0
+    As = A / scale
+    G_inv = np.linalg.inv(As.T @ As)
+    # d(A^T r) / d u_i = (d row_u/du)^T r_u + row_u^T (d row_u/du . t - 1) = -X_i r_u e_{8:11} - row_u w_i,
+    # with w_i = m3 . Xh_i (m34 = 1): the depth of the point
+    w = Xh @ np.append(t[8:11], 1.0)
+    grad = np.zeros((11, 2 * n))
+    grad[8:11, :n] = -(world * r[:n, None]).T
+    grad[8:11, n:] = -(world * r[n:, None]).T
+    grad[:, :n] -= (A[:n] * w[:, None]).T
+    grad[:, n:] -= (A[n:] * w[:, None]).T
+    dt = -(G_inv @ (grad / scale[:, None])) / scale[:, None]
+    J = np.zeros((12, 2 * n))
+    J[:11] = s * dt
+    return J
+
+
+def _normalized_jacobian(world: np.ndarray, pixels: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``d vec(M) / d z`` ``(12, 2N)`` of Hartley's normalised DLT, at its solution ``M`` (scaled to
+    ``|m3| = 1``), with the normalising similarities held fixed: the perturbed smallest
+    eigenvector of ``N = A^T A``, ``dm = -(N - lambda I)^+ dN m``."""
+    from .linear import _similarity, dlt_design_matrix  # noqa: PLC2701 (one module's helpers)
+
+    n = len(world)
+    Tw, Ti = _similarity(world), _similarity(pixels)
+    wn = world @ Tw[:3, :3].T + Tw[:3, 3]
+    pn = pixels @ Ti[:2, :2].T + Ti[:2, 2]
+    A = dlt_design_matrix(wn, pn)  # rows 2i (u) and 2i + 1 (v)
+    Ti_inv = np.linalg.inv(Ti)
+    m = (Ti @ M @ np.linalg.inv(Tw)).ravel()
+    m /= np.linalg.norm(m)
+    lam, vec = np.linalg.eigh(A.T @ A)
+    pinv = (vec[:, 1:] / (lam[1:] - lam[0])) @ vec[:, 1:].T  # (N - lambda I)^+ on the complement of m
+    Xh = np.column_stack([wn, np.ones(n)])
+    r = A @ m
+    J = np.zeros((12, 2 * n))
+    for axis, rows in ((0, slice(0, None, 2)), (1, slice(1, None, 2))):
+        # a normalised pixel coordinate moves row 2i (+axis): d row / d p = (0, ..., -Xh) in the m3 block
+        dA_m = -(Xh @ m[8:12])  # d(row . m) / dp
+        dN_m = np.zeros((12, n))
+        dN_m[8:12] = -(Xh * r[rows][:, None]).T  # dA^T (A m)
+        dN_m += A[rows].T * dA_m  # A^T (dA m)
+        dm = -pinv @ dN_m * Ti[axis, axis]  # per pixel of the caller (normalisation: a scale)
+        dMn = dm.T.reshape(n, 3, 4)
+        dM = Ti_inv @ dMn @ Tw  # back to the caller's coordinates
+        J[:, axis * n:(axis + 1) * n] = dM.reshape(n, 12).T
+    # the package scales M to |m3| = 1 (and a sign): the derivative of that scaling
+    Mu = (Ti_inv @ m.reshape(3, 4) @ Tw)
+    norm = np.linalg.norm(Mu[2, :3])
+    sign = np.sign(np.vdot(Mu, M))
+    m3 = Mu[2, :3]
+    dnorm = (m3 @ J.reshape(3, 4, 2 * n)[2, :3]) / norm
+    J = sign * (J / norm - np.outer(Mu.ravel(), dnorm) / norm**2)
+    return J
+
+
+def dlt_jacobian(world, pixels, M, formulation: str = "m34") -> np.ndarray:
+    """``d vec(M) / d z`` ``(12, 2N)`` of the DLT (eq. 5) of ``pixels`` at its solution ``M``, with
+    ``z = (u_1..u_N, v_1..v_N)``: how each entry of ``M`` moves with each pixel coordinate."""
+    world = as_points(world, "world", 3)
+    pixels = as_points(pixels, "pixels", 2)
+    if formulation == "m34":
+        return _m34_jacobian(world, pixels, np.asarray(M, dtype=float))
+    if formulation == "normalized":
+        return _normalized_jacobian(world, pixels, np.asarray(M, dtype=float))
+    raise InputError(f"formulation: expected 'm34' or 'normalized', got {formulation!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class CameraUncertainty:
+    """The covariance of a camera's parameters ``phi = (vec M, a, b)`` (see the module docstring).
+
+    Attributes
+    ----------
+    covariance : ndarray (p, p)
+        ``sigma^2 J J^T`` with ``J = d phi / d z`` of the calibration pixels.
+    sigma : float
+        The pixel noise (px, per coordinate) it assumes, also the default noise of new observations.
+    n_polynomial : (int, int)
+        How many of ``phi`` are ``a`` and ``b`` (0, 0 for the linear model).
+    """
+
+    covariance: np.ndarray
+    sigma: float
+    n_polynomial: tuple = (0, 0)
+
+    def to_dict(self) -> dict:
+        return {"sigma": self.sigma, "n_polynomial": list(self.n_polynomial), "covariance": self.covariance.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict, n_parameters: int) -> "CameraUncertainty":
+        """The uncertainty :meth:`to_dict` wrote, for a camera of ``n_parameters`` parameters."""
+        if not isinstance(d, dict):
+            raise InputError("uncertainty: expected an object")
+        sigma = d.get("sigma")
+        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not (np.isfinite(sigma) and sigma >= 0):
+            raise InputError(f"uncertainty.sigma: expected a non-negative number, got {sigma!r}")
+        cov = d.get("covariance")
+        if not isinstance(cov, list) or len(cov) != n_parameters:
+            raise InputError(f"uncertainty.covariance: expected a {n_parameters} x {n_parameters} matrix")
+        cov = np.asarray(cov, dtype=float)
+        if cov.shape != (n_parameters, n_parameters) or not np.isfinite(cov).all():
+            raise InputError(f"uncertainty.covariance: expected a finite {n_parameters} x {n_parameters} matrix")
+        sizes = d.get("n_polynomial", [0, 0])
+        return cls(0.5 * (cov + cov.T), float(sigma), tuple(int(x) for x in sizes))
+
+
+def _axis_terms(poly, uv):
+    """Design matrix of one fitted polynomial and its derivatives with respect to the observed ``u, v``."""
+    st = poly.scaling.apply(uv)
+    D = design_from_exponents(st, poly.exponents)
+    ds, dt = design_gradients(st, poly.exponents)
+    return D, ds / poly.scaling.su, dt / poly.scaling.sv
+
+
+def _paper_jacobian(camera, world: np.ndarray, pixels: np.ndarray, formulation: str) -> tuple[np.ndarray, tuple]:
+    """``d phi / d z`` of the paper's method (Section 4, steps 1-3) for one camera; see the module docstring."""
+    n = len(world)
+    u, v = pixels[:, 0], pixels[:, 1]
+    central = np.asarray(camera.central)
+    # step 1: M_initial from the central points, embedded in the columns of all the pixels
+    J1c = dlt_jacobian(world[central], pixels[central], camera.M_initial, formulation)
+    J1 = np.zeros((12, 2 * n))
+    J1[:, central] = J1c[:, :len(central)]
+    J1[:, n + central] = J1c[:, len(central):]
+    Pu, Pv = _projection_gradients(camera.M_initial, world)
+    ideal = np.column_stack([(np.column_stack([world, np.ones(n)]) @ camera.M_initial[k]) for k in range(3)])
+    targets = (ideal[:, 0] / ideal[:, 2] - u, ideal[:, 1] / ideal[:, 2] - v)
+    blocks, corrected, dcorrected_local, designs = [], [], [], []
+    for axis, (poly, target, P) in enumerate(((camera.error_model.du, targets[0], Pu),
+                                              (camera.error_model.dv, targets[1], Pv))):
+        D, Du, Dv = _axis_terms(poly, pixels)
+        a = poly.coef
+        resid = target - D @ a
+        G_inv = np.linalg.inv(D.T @ D)
+        # d(D^T (t - D a)) / dz = D^T dt - D^T dD a + dD^T r, with dt = P J1 - (the pixel's own coordinate)
+        rhs = (D.T @ P) @ J1
+        rhs[:, axis * n:(axis + 1) * n] -= D.T
+        rhs[:, :n] -= (D * (Du @ a)[:, None]).T
+        rhs[:, n:] -= (D * (Dv @ a)[:, None]).T
+        rhs[:, :n] += (Du * resid[:, None]).T
+        rhs[:, n:] += (Dv * resid[:, None]).T
+        blocks.append(G_inv @ rhs)
+        corrected.append(pixels[:, axis] + D @ a)
+        dcorrected_local.append((Du @ a, Dv @ a))
+        designs.append(D)
+    c = np.column_stack(corrected)
+    # step 3: M refitted to the corrected points (eq. 8); dc = local terms + D da
+    JM_c = dlt_jacobian(world, c, camera.M, formulation)  # d vec M / d c
+    JM = np.zeros((12, 2 * n))
+    for axis in range(2):
+        cols = JM_c[:, axis * n:(axis + 1) * n]
+        du_local, dv_local = dcorrected_local[axis]
+        JM[:, :n] += cols * (du_local + (axis == 0))
+        JM[:, n:] += cols * (dv_local + (axis == 1))
+        JM += (cols @ designs[axis]) @ blocks[axis]
+    return np.vstack([JM, blocks[0], blocks[1]]), (blocks[0].shape[0], blocks[1].shape[0])
+
+
+def camera_uncertainty(camera, world, pixels, sigma: float, *, formulation: str | None = None) -> CameraUncertainty:
+    """The covariance of one calibrated camera's parameters from the noise ``sigma`` (px) of the pixels it
+    was fitted to (``world``, ``pixels``: the camera's calibration points, in the order of the fit).
+
+    ``camera`` is a :class:`~stereocal.methods.LinearCamera` (its DLT, by default normalised) or a
+    :class:`~stereocal.correction.PaperCamera` (by default the paper's m34 DLT in steps 1 and 3).
+    """
+    from .correction import PaperCamera
+    from .methods import LinearCamera
+
+    world = as_points(world, "world", 3, min_count=6)
+    pixels = as_points(pixels, "pixels", 2, min_count=6)
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise InputError(f"sigma: expected a non-negative pixel noise, got {sigma!r}")
+    if isinstance(camera, PaperCamera):
+        J, sizes = _paper_jacobian(camera, world, pixels, formulation or "m34")
+        return CameraUncertainty(sigma**2 * (J @ J.T), float(sigma), sizes)
+    if isinstance(camera, LinearCamera):
+        J = dlt_jacobian(world, pixels, camera.M, formulation or "normalized")
+        return CameraUncertainty(sigma**2 * (J @ J.T), float(sigma))
+    raise InputError(f"camera: no propagation for {type(camera).__name__} (the linear model and the paper's "
+                     "method have one)")
+
+
+def _corrected_and_local(camera, uv: np.ndarray):
+    """Corrected pixels of observations (NaN where the camera does not see a point), ``d c / d u_obs``
+    ``(N, 2, 2)`` and ``d c / d (a, b)`` blocks (zero where the camera does not see the point)."""
+    from .correction import PaperCamera
+
+    seen = np.isfinite(uv).all(axis=1)
+    local = np.zeros((len(uv), 2, 2))
+    local[seen] = np.eye(2)
+    if not isinstance(camera, PaperCamera):
+        return uv.copy(), local, []
+    designs, c = [], uv.copy()
+    for axis, poly in enumerate((camera.error_model.du, camera.error_model.dv)):
+        D = np.zeros((len(uv), len(poly.coef)))
+        D[seen], Du, Dv = _axis_terms(poly, uv[seen])
+        c[seen, axis] += D[seen] @ poly.coef
+        local[seen, axis, 0] += Du @ poly.coef
+        local[seen, axis, 1] += Dv @ poly.coef
+        designs.append(D)
+    return c, local, designs
+
+
+def _triangulation_gradients(Ms, corrected, X):
+    """``d X / d vec(M_k)`` ``(N, 3, 12)`` and ``d X / d c_k`` ``(N, 3, 2)`` of eq. (9) per camera, by
+    central differences (the solve is smooth; steps scaled to each entry)."""
+    out_M, out_c = [], []
+    for k, (M, c) in enumerate(zip(Ms, corrected)):
+        gM = np.zeros((len(X), 3, 12))
+        scale = np.abs(M).max()
+        for j in range(12):
+            h = 1e-6 * max(abs(M.flat[j]), 1e-3 * scale)
+            plus, minus = M.copy(), M.copy()
+            plus.flat[j] += h
+            minus.flat[j] -= h
+            Xp = triangulate([plus if i == k else Mi for i, Mi in enumerate(Ms)], corrected, degenerate="nan")
+            Xm = triangulate([minus if i == k else Mi for i, Mi in enumerate(Ms)], corrected, degenerate="nan")
+            gM[:, :, j] = (Xp - Xm) / (2 * h)
+        gc = np.zeros((len(X), 3, 2))
+        for axis in range(2):
+            h = 1e-4  # px
+            cp, cm = c.copy(), c.copy()
+            cp[:, axis] += h
+            cm[:, axis] -= h
+            Xp = triangulate(Ms, [cp if i == k else ci for i, ci in enumerate(corrected)], degenerate="nan")
+            Xm = triangulate(Ms, [cm if i == k else ci for i, ci in enumerate(corrected)], degenerate="nan")
+            gc[:, :, axis] = (Xp - Xm) / (2 * h)
+        out_M.append(gM)
+        out_c.append(gc)
+    return out_M, out_c
+
+
+def point_covariances(model, uncertainties, pixels, sigma_obs=None) -> tuple[np.ndarray, np.ndarray]:
+    """3-D points of observations and their ``(N, 3, 3)`` covariances (first order, eq. 9).
+
+    ``model`` is the calibrated rig (:class:`~stereocal.methods.RigModel`),
+    ``uncertainties`` one :class:`CameraUncertainty` per camera, ``pixels`` one
+    ``(N, 2)`` array per camera (NaN where a camera does not see a point), and
+    ``sigma_obs`` the noise of the observed pixels (px; per camera, default each
+    calibration's ``sigma``). NaN covariances where a point cannot be triangulated.
+    """
+    cameras = model.cameras
+    if len(uncertainties) != len(cameras) or len(pixels) != len(cameras):
+        raise InputError("uncertainties/pixels: one per camera of the model")
+    uvs = [np.asarray(p, dtype=float) for p in pixels]
+    for k, uv in enumerate(uvs):
+        if uv.ndim != 2 or uv.shape != (len(uvs[0]), 2) or np.isinf(uv).any():
+            raise InputError(f"pixels[{k}]: expected a finite (N, 2) array (NaN where the camera does not see a point)")
+    sigma_obs = [u.sigma for u in uncertainties] if sigma_obs is None else list(np.broadcast_to(sigma_obs, len(cameras)))
+    parts = [_corrected_and_local(cam, uv) for cam, uv in zip(cameras, uvs)]
+    corrected = [p[0] for p in parts]
+    Ms = [np.asarray(cam.M, dtype=float) for cam in cameras]
+    X = triangulate(Ms, corrected, degenerate="nan")
+    if not np.isfinite(X).any():
+        return X, np.full((len(X), 3, 3), np.nan)
+    gM, gc = _triangulation_gradients(Ms, corrected, X)
+    cov = np.zeros((len(X), 3, 3))
+    for k, (unc, (c, local, designs)) in enumerate(zip(uncertainties, parts)):
+        # d X / d phi_k = [dX/dM, dX/dc_u D_u, dX/dc_v D_v]
+        blocks = [gM[k]] + [gc[k][:, :, axis, None] * D[:, None, :] for axis, D in enumerate(designs)]
+        G = np.concatenate(blocks, axis=2)
+        if G.shape[2] != len(unc.covariance):
+            raise InputError(f"uncertainties[{k}]: {len(unc.covariance)} parameters for a camera with {G.shape[2]}")
+        cov += np.einsum("nip,pq,njq->nij", G, unc.covariance, G, optimize=True)  # the calibration's share
+        H = gc[k] @ local  # the point's own pixels, through its correction
+        cov += sigma_obs[k] ** 2 * np.einsum("nik,njk->nij", H, H)
+    cov[~np.isfinite(X).all(axis=1)] = np.nan
+    return X, cov
+
+
+def mahalanobis_squared(errors, cov) -> np.ndarray:
+    """``e^T C^-1 e`` of each error ``(N, d)`` against its covariance ``(N, d, d)`` (NaN where singular)."""
+    errors, cov = np.asarray(errors, dtype=float), np.asarray(cov, dtype=float)
+    out = np.full(len(errors), np.nan)
+    ok = np.isfinite(errors).all(axis=1) & np.isfinite(cov).all(axis=(1, 2))
+    if ok.any():
+        sol = np.linalg.solve(cov[ok], errors[ok][:, :, None])[:, :, 0]
+        out[ok] = np.einsum("ni,ni->n", errors[ok], sol)
+    return out
+
+
+def residual_sigma(camera, world, pixels, n_parameters: int) -> float:
+    """The pixel noise a calibration's own residuals imply: ``sqrt(sum |r|^2 / (2N - p))`` with ``p`` the
+    parameters fitted (degrees of freedom counted). It includes any misfit of the model, not only noise."""
+    world = as_points(world, "world", 3)
+    pixels = as_points(pixels, "pixels", 2)
+    dof = 2 * len(world) - n_parameters
+    if dof < 1:
+        raise InputError(f"pixels: {len(world)} points leave no degree of freedom for {n_parameters} parameters: "
+                         "too few points to estimate the noise")
+    r = pixels - camera.project(world)
+    r = r[np.isfinite(r).all(axis=1)]
+    return float(np.sqrt((r**2).sum() / dof))
+
+
+def n_parameters(camera) -> int:
+    """Parameters a camera's fit estimated from its pixels (the degrees of freedom it used): 11 for a
+    DLT, plus the polynomial coefficients of the paper's method."""
+    from .correction import PaperCamera
+
+    if isinstance(camera, PaperCamera):
+        return 11 + len(camera.error_model.du.coef) + len(camera.error_model.dv.coef)
+    return 11
+
+
+def supports(model) -> bool:
+    """Whether every camera of a rig has a propagation (the linear model, the paper's method, the improved
+    variant)."""
+    from .correction import PaperCamera
+    from .methods import LinearCamera
+
+    return all(isinstance(c, (PaperCamera, LinearCamera)) for c in model.cameras)
+
+
+def rig_uncertainties(model, points, sigma=None) -> list[CameraUncertainty]:
+    """One :class:`CameraUncertainty` per camera of a rig calibrated on ``points`` (each camera on the
+    points it sees). ``sigma``: the pixel noise, one value or one per camera; by default each camera's
+    :func:`residual_sigma` (which includes the model's misfit, not only noise)."""
+    sigmas = [None] * len(model.cameras) if sigma is None else list(np.broadcast_to(sigma, len(model.cameras)))
+    out = []
+    for c, cam in enumerate(model.cameras):
+        world, uv = points.view(c)
+        s = residual_sigma(cam, world, uv, n_parameters(cam)) if sigmas[c] is None else float(sigmas[c])
+        out.append(camera_uncertainty(cam, world, uv, s))
+    return out

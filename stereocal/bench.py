@@ -73,10 +73,11 @@ __all__ = ["METHODS", "METHOD_DESCRIPTIONS", "BENCH_SPACING", "DENSE_SPACING", "
            "add_ratios", "growth_exponents", "opencv_starts", "OPENCV_JITTER", "machine_info", "format_table",
            "results_frame", "run_benchmark"]
 
-METHODS = ("linear", "paper", "sweep81", "improved", "tsai", "opencv")
+METHODS = ("linear", "paper", "propagation", "sweep81", "improved", "tsai", "opencv")
 METHOD_DESCRIPTIONS = {
     "linear": "fit_dlt, one camera (normalised DLT)",
     "paper": "fit_paper_camera, one camera, P=3, Q=2",
+    "propagation": "camera_uncertainty of that camera: the covariance of its parameters (stereocal.uncertainty)",
     "sweep81": "sweep_orders, stereo pair, 81 combinations on the calibration points",
     "improved": "the improved variant, stereo pair, with its cross-validation",
     "tsai": "fit_tsai_camera, one camera (two-step, kappa1)",
@@ -165,13 +166,16 @@ def method_calls(point_set: PointSet) -> dict:
     from .linear import fit_dlt
     from .methods import fit_method
     from .sweep import sweep_orders
+    from .uncertainty import camera_uncertainty
 
     pts, size = point_set.points, point_set.image_size
     world, left = pts.world, pts.left
     starts = itertools.cycle(opencv_starts(opencv_guesses(world, left, image_size=size)["dlt_K"], seed=point_set.seed))
+    paper = fit_paper_camera(world, left, image_size=size, orders=(3, 2))  # the camera whose uncertainty is timed
     return {
         "linear": lambda: fit_dlt(world, left),
         "paper": lambda: fit_paper_camera(world, left, image_size=size, orders=(3, 2)),
+        "propagation": lambda: camera_uncertainty(paper, world, left, 0.3),
         "sweep81": lambda: sweep_orders(pts, image_size=size, strict=False),
         "improved": lambda: fit_method("improved", pts, image_size=size),
         "tsai": lambda: fit_tsai_camera(world, left, image_size=size),
@@ -316,12 +320,12 @@ def machine_info() -> dict:
 
 def format_table(rows: list[dict]) -> str:
     """The results as a fixed-width text table (times in seconds)."""
-    lines = [f"{'method':<8} {'n_points':>8} {'median_s':>10} {'min_s':>10} {'max_s':>10} "
+    lines = [f"{'method':<11} {'n_points':>8} {'median_s':>10} {'min_s':>10} {'max_s':>10} "
              f"{'runs':>4} {'ratio_to_opencv':>15} {'min_ratio':>9}"]
     for r in rows:
         ratio = f"{r['ratio_to_opencv']:.3f}" if "ratio_to_opencv" in r else "-"
         min_ratio = f"{r['min_ratio_to_opencv']:.3f}" if "min_ratio_to_opencv" in r else "-"
-        lines.append(f"{r['method']:<8} {r['n_points']:>8} {r['median_s']:>10.5f} {r['min_s']:>10.5f} "
+        lines.append(f"{r['method']:<11} {r['n_points']:>8} {r['median_s']:>10.5f} {r['min_s']:>10.5f} "
                      f"{r['max_s']:>10.5f} {r['repeats']:>4} {ratio:>15} {min_ratio:>9}")
     return "\n".join(lines)
 
@@ -354,10 +358,14 @@ def run_benchmark(args) -> int:
     print(f"numpy {info['numpy']}, opencv {info['cv2']}, {info['cpu_count']} CPUs, BLAS limited to 1 thread; "
           "times in seconds (wall clock, perf_counter)")
     for name in METHODS:
-        print(f"  {name:<8} {METHOD_DESCRIPTIONS[name]}")
+        print(f"  {name:<11} {METHOD_DESCRIPTIONS[name]}")
     print(format_table(rows))
     print("growth of the cost with N (slope of log time against log N): "
           + ", ".join(f"{name} {g:.2f}" for name, g in growth.items()))
+    by = {(r["method"], r["n_points"]): r["median_s"] for r in rows}
+    print("propagation / the paper's fit (aim: at most 10): " + ", ".join(
+        f"{n} points {by[('propagation', n)] / by[('paper', n)]:.2f}" for n in sizes
+        if ("propagation", n) in by and ("paper", n) in by))
     print(f"benchmark wall time {total:.1f} s")
     if args.json:
         results = [{k: r[k] for k in ("method", "n_points", "median_s", "min_s", "max_s", "repeats",

@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from .errors import ConvergenceError, InputError, StereocalError
-from .numeric import median_last_axis
+from .numeric import CHI2_95, mahalanobis_squared, median_last_axis
 
 __all__ = ["error_statistics", "distance_statistics", "kfold_indices", "Scheme", "evaluation_scheme",
            "DEFAULT_FOLDS", "DEFAULT_REPEATS", "MANY_POINTS", "MIN_TRAINING_POINTS", "MAX_REPEATS", "reprojection_residuals",
@@ -265,8 +265,6 @@ class HeldOut:
             out["rms_by_draw"] = [float(x) for x in rms]
             out["rms_range"] = [float(np.nanmin(rms)), float(np.nanmax(rms))]
         if self.mahalanobis is not None and np.isfinite(self.mahalanobis).any():
-            from .uncertainty import CHI2_95
-
             d2 = self.mahalanobis[np.isfinite(self.mahalanobis)]
             out["coverage95"] = float(np.mean(d2 <= CHI2_95[self.draws.shape[2]]))
         return out
@@ -312,8 +310,6 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats:
                 model = fit(points.subset(train))
                 draws[r, held] = point_errors(model, points.subset(held))
                 if covariance is not None:
-                    from .uncertainty import mahalanobis_squared
-
                     cov = covariance(model, points.subset(train), points.subset(held))
                     d2[r, held] = mahalanobis_squared(draws[r, held], cov)
             except FIT_FAILURES as exc:

@@ -21,7 +21,8 @@ from .evaluation import error_statistics
 __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "scan_options", "extrapolation_split",
            "off_surface_split", "scan_transform",
-           "selection_bias", "summarise_selection_bias", "fig4_readings", "propagation_monte_carlo"]
+           "selection_bias", "summarise_selection_bias", "fig4_readings", "propagation_monte_carlo",
+           "trust_map"]
 
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
@@ -325,3 +326,35 @@ def propagation_monte_carlo(seeds: Sequence[int], *, method: str = "paper", lens
     if centre_error:
         out["centre_error"], out["centre_cov"] = np.array(centre_error), np.array(centre_cov)
     return out
+
+
+def trust_map(seeds: Sequence[int], *, method: str = "paper", lens: float = 1.0, off_faces: float = 0.0,
+              base: Scenario = Scenario(n_test=0), **options) -> pd.DataFrame:
+    """Where can a calibration be trusted? Per test point (the half-shifted grid, or points
+    ``off_faces`` mm in front of the faces): its pixel in the left image, the standard deviation
+    the propagation predicts (``sigma``: the square root of the largest eigenvalue of its
+    covariance, averaged over the draws) and its actual RMS 3-D error over the draws (``rms``).
+    Where ``rms`` is far above ``sigma`` the error is bias, which no propagation of noise sees."""
+    from .uncertainty import camera_uncertainty, point_covariances
+
+    seeds = list(seeds)
+    sums = None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for seed in seeds:
+            data = generate(replace(scenario_with(base, "lens", lens), seed=int(seed)))
+            if off_faces:
+                data = off_surface_split(data, off_faces)
+            model = fit_method(method, data.calibration, image_size=data.scenario.image_size, **options)
+            uncs = [camera_uncertainty(cam, *data.calibration.view(c), data.scenario.noise_sigma)
+                    for c, cam in enumerate(model.cameras)]
+            X, C = point_covariances(model, uncs, data.test.pixels)
+            sigma = np.sqrt(np.maximum(np.linalg.eigvalsh(C)[:, -1], 0.0))
+            e2 = ((X - data.test.world) ** 2).sum(axis=1)
+            if sums is None:
+                sums = {"u": data.test.left[:, 0], "v": data.test.left[:, 1], "sigma": np.zeros(len(X)),
+                        "e2": np.zeros(len(X))}
+            sums["sigma"] += sigma
+            sums["e2"] += e2
+    n = len(seeds)
+    return pd.DataFrame({"u": sums["u"], "v": sums["v"], "sigma": sums["sigma"] / n, "rms": np.sqrt(sums["e2"] / n)})

@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg.lapack
 
-__all__ = ["median_last_axis", "singular_values", "eigh_stack", "solve_stack", "at_most"]
+__all__ = ["median_last_axis", "singular_values", "eigh_stack", "solve_stack", "at_most", "mahalanobis_squared", "CHI2_95"]
+
+#: The 95 % quantile of the chi-square distribution with 3 (and 2) degrees of freedom.
+CHI2_95 = {3: 7.814727903251178, 2: 5.991464547107979}
 
 
 def median_last_axis(a) -> np.ndarray:
@@ -69,3 +72,23 @@ def at_most(value: float, bound: float) -> str:
     depend on the processor's instructions, the bound does not.
     """
     return f"< {bound:.0e}" if abs(value) < bound else f"{value:.1e}"
+
+
+def mahalanobis_squared(errors, cov) -> np.ndarray:
+    """``e^T C^-1 e`` of each error ``(N, d)`` against its covariance ``(N, d, d)``; NaN where either
+    is not finite or the covariance is singular."""
+    errors, cov = np.asarray(errors, dtype=float), np.asarray(cov, dtype=float)
+    out = np.full(len(errors), np.nan)
+    ok = np.flatnonzero(np.isfinite(errors).all(axis=1) & np.isfinite(cov).all(axis=(1, 2)))
+    if not len(ok):
+        return out
+    try:
+        sol = np.linalg.solve(cov[ok], errors[ok][:, :, None])[:, :, 0]
+        out[ok] = np.einsum("ni,ni->n", errors[ok], sol)
+    except np.linalg.LinAlgError:  # one singular covariance: the others one by one
+        for i in ok:
+            try:
+                out[i] = errors[i] @ np.linalg.solve(cov[i], errors[i])
+            except np.linalg.LinAlgError:
+                pass
+    return out

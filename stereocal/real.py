@@ -19,7 +19,7 @@ from .io import read_image, read_points_csv, study_path
 
 __all__ = ["RealDataSet", "REAL_DATA_SETS", "REAL_METHODS", "report_frame", "bootstrap_table", "level_splits",
            "dataset_table", "diagnostics_table", "held_out_reports", "ratio_table", "split_report", "residual_views",
-           "in_sample_table", "verdicts", "comparison"]
+           "in_sample_table", "verdicts", "comparison", "held_out_mahalanobis"]
 
 
 @dataclass(frozen=True)
@@ -275,3 +275,28 @@ def in_sample_table(keys, *, methods=REAL_METHODS) -> pd.DataFrame:
             result = calibration_report(pts, image_size=ds.image_size, methods=methods, test=pts, source=key)
         frames[key] = report_frame(result, key="test")[["in-sample rms per camera (px)", "orders", "flags"]]
     return pd.concat(frames, names=["data set"])
+
+
+def held_out_mahalanobis(key: str, method: str, *, folds: int = 5, seed: int = 0) -> np.ndarray:
+    """Each point's held-out 3-D error measured against its propagated covariance: the squared
+    Mahalanobis distance (:mod:`stereocal.uncertainty`), one draw of ``folds`` folds, the pixel noise
+    of each fold's cameras estimated from its training residuals. If the noise model were right these
+    would follow the chi-square distribution with 3 degrees of freedom."""
+    import warnings
+
+    from .evaluation import held_out_errors
+    from .methods import method_fitter
+    from .uncertainty import point_covariances, rig_uncertainties
+
+    ds = REAL_DATA_SETS[key]
+    pts = ds.points()
+
+    def covariance(model, train, held):
+        return point_covariances(model, rig_uncertainties(model, train), held.pixels)[1]
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = held_out_errors(method_fitter(method, image_size=ds.image_size), pts, folds=folds, repeats=1,
+                                 seed=seed, covariance=covariance)
+    d2 = result.mahalanobis[0]
+    return d2[np.isfinite(d2)]

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
+from .numeric import CHI2_95, mahalanobis_squared
 from .polynomial import design_from_exponents, design_gradients
 from .triangulation import triangulate
 from .validation import as_points
@@ -54,8 +55,6 @@ from .validation import as_points
 __all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "point_covariances", "mahalanobis_squared",
            "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95"]
 
-#: The 95 % quantile of the chi-square distribution with 3 (and 2) degrees of freedom.
-CHI2_95 = {3: 7.814727903251178, 2: 5.991464547107979}
 
 
 def _depths(M: np.ndarray, world: np.ndarray) -> np.ndarray:
@@ -117,10 +116,10 @@ def _normalized_jacobian(world: np.ndarray, pixels: np.ndarray, M: np.ndarray) -
     """``d vec(M) / d z`` ``(12, 2N)`` of Hartley's normalised DLT, at its solution ``M`` (scaled to
     ``|m3| = 1``), with the normalising similarities held fixed: the perturbed smallest
     eigenvector of ``N = A^T A``, ``dm = -(N - lambda I)^+ dN m``."""
-    from .linear import _similarity, dlt_design_matrix  # noqa: PLC2701 (one module's helpers)
+    from .linear import dlt_design_matrix, hartley_transforms
 
     n = len(world)
-    Tw, Ti = _similarity(world), _similarity(pixels)
+    Tw, Ti = hartley_transforms(world, pixels)
     wn = world @ Tw[:3, :3].T + Tw[:3, 3]
     pn = pixels @ Ti[:2, :2].T + Ti[:2, 2]
     A = dlt_design_matrix(wn, pn)  # rows 2i (u) and 2i + 1 (v)
@@ -365,17 +364,6 @@ def point_covariances(model, uncertainties, pixels, sigma_obs=None) -> tuple[np.
         cov += sigma_obs[k] ** 2 * np.einsum("nik,njk->nij", H, H)
     cov[~np.isfinite(X).all(axis=1)] = np.nan
     return X, cov
-
-
-def mahalanobis_squared(errors, cov) -> np.ndarray:
-    """``e^T C^-1 e`` of each error ``(N, d)`` against its covariance ``(N, d, d)`` (NaN where singular)."""
-    errors, cov = np.asarray(errors, dtype=float), np.asarray(cov, dtype=float)
-    out = np.full(len(errors), np.nan)
-    ok = np.isfinite(errors).all(axis=1) & np.isfinite(cov).all(axis=(1, 2))
-    if ok.any():
-        sol = np.linalg.solve(cov[ok], errors[ok][:, :, None])[:, :, 0]
-        out[ok] = np.einsum("ni,ni->n", errors[ok], sol)
-    return out
 
 
 def residual_sigma(camera, world, pixels, n_parameters: int) -> float:

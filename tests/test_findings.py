@@ -39,7 +39,9 @@ def test_the_table_has_its_columns_and_enough_draws(table):
     assert (table.loc[table["scheme"].isin(["loo", "fixed split"]), "n"] >= 10).all()  # points
     judged = table["verdict"] != ""
     assert set(table.loc[judged, "verdict"]) <= {"lower", "higher", "indistinguishable"}
-    assert (table["low"] <= table["estimate"]).all() and (table["estimate"] <= table["high"]).all()
+    counts = table["low"].isna() & table["high"].isna()  # a count of tests (within_3se) has no interval
+    assert set(table.index[counts].str.rsplit(".", n=1).str[-1]) <= {"pt:within_3se"}
+    assert ((table["low"] <= table["estimate"]) & (table["estimate"] <= table["high"]) | counts).all()
     ratio = table.loc[judged]
     assert (ratio.loc[ratio["verdict"] == "lower", "high"] < 1).all()
     assert (ratio.loc[ratio["verdict"] == "higher", "low"] > 1).all()
@@ -163,3 +165,39 @@ def test_every_verdict_a_notebook_states_survives_a_reseeded_run(table):
         code = "".join("".join(c["source"]) for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code")
         for rid in field.findall(code):
             assert table.loc[rid, "verdict"] == other.loc[rid, "verdict"], f"{path.name}: {rid}"
+
+
+def _block_sums(errors: np.ndarray, cov: np.ndarray, block: int) -> pd.DataFrame:
+    """The per-block, per-point sums of :func:`stereocal.findings.runs.uncertainty_records` for
+    errors ``(draws, P, 3)`` and one propagated covariance ``(P, 3, 3)`` for every draw."""
+    rows = []
+    for b in range(len(errors) // block):
+        e = errors[b * block:(b + 1) * block]
+        for p in range(errors.shape[1]):
+            row = {"setting": "s", "method": "m", "block": b, "point": p, "n": block, "inside95": 0}
+            row.update({f"e{i}": e[:, p, i].sum() for i in range(3)})
+            row.update({f"ee{i}{j}": (e[:, p, i] * e[:, p, j]).sum() for i in range(3) for j in range(i, 3)})
+            row.update({f"cov{i}{j}": block * cov[p, i, j] for i in range(3) for j in range(i, 3)})
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_the_interval_of_a_variance_ratio_resamples_draws_not_points():
+    """Errors of 30 test points that share their draws (one common factor per draw, as a calibration
+    moves every point together), with exactly the propagated covariance: the trace ratio's 95 %
+    interval holds 1 in about 95 % of 40 repetitions. An interval that resampled the points would
+    treat 30 copies of one draw as 30 draws and hold 1 far less often."""
+    from stereocal.findings.rows import mean_over_blocks
+
+    rng = np.random.default_rng(7)
+    P, draws = 30, 200
+    L = rng.normal(size=(P, 3, 3))
+    cov = np.einsum("pij,pkj->pik", L, L)
+    held = 0
+    for _ in range(40):
+        z = rng.normal(size=(draws, 3))  # the same for every point of a draw
+        errors = np.einsum("pij,nj->npi", L, z)
+        estimate, low, high, n, n_points = mean_over_blocks(_block_sums(errors, cov, 10), "trace_ratio", n_boot=400)
+        assert (n, n_points) == (draws, P) and low <= estimate <= high
+        held += low <= 1.0 <= high
+    assert 33 <= held <= 40, held

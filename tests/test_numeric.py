@@ -15,3 +15,16 @@ def test_median_last_axis_is_numpys(shape):
 
 def test_median_of_no_values_is_nan():
     assert np.isnan(median_last_axis(np.empty((2, 0)))).all() and median_last_axis(np.empty((2, 0))).shape == (2,)
+
+
+def test_mahalanobis_squared_is_the_sum_of_squares_in_each_axis_and_nan_where_singular():
+    """For diagonal covariances d^2 is sum(e_i^2 / var_i); a singular or non-finite covariance gives NaN
+    for its point alone."""
+    from stereocal.numeric import mahalanobis_squared
+
+    e = np.array([[1.0, 2.0, 3.0], [1.0, 1.0, 1.0], [0.5, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    var = np.array([[1.0, 4.0, 9.0], [2.0, 2.0, 2.0], [1.0, 0.0, 1.0], [np.nan, 1.0, 1.0]])
+    cov = np.stack([np.diag(v) for v in var])
+    d2 = mahalanobis_squared(e, cov)
+    assert np.allclose(d2[:2], [3.0, 1.5])
+    assert np.isnan(d2[2:]).all()

@@ -15,13 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..verdict import compare_points, compare_seeds, mean_over_seeds, verdict_of
-from .settings import EXTENTS, LENSES, NOISES, OFF_FACES, REAL, UNCERTAINTY, setting_text
+from ..verdict import N_BOOT, compare_points, compare_seeds, mean_over_seeds, verdict_of
+from .settings import EXTENTS, LENSES, NOISES, OFF_FACES, REAL, UNCERTAINTY, UNCERTAINTY_BLOCK, setting_text
 
-
-def mean_over_points(values):
-    """The mean of a per-point quantity with a bootstrap interval over the points (:func:`mean_over_seeds`)."""
-    return mean_over_seeds(values)
 
 __all__ = ["RowSpec", "ROW_COLUMNS", "row_specs", "compute_rows", "LABELS"]
 
@@ -181,28 +177,57 @@ def _uncertainty_rows() -> list[RowSpec]:
     return rows
 
 
-def _point_statistic(table: pd.DataFrame, statistic: str) -> np.ndarray:
-    """Per test point, from the summed draws of :func:`~.runs.uncertainty_records`."""
-    n = table["n"].to_numpy(float)
-    mean = np.column_stack([table[f"e{i}"] / n for i in range(3)])
-    second = np.zeros((len(table), 3, 3))
-    prop = np.zeros((len(table), 3, 3))
-    for i in range(3):
-        for j in range(i, 3):
-            second[:, i, j] = second[:, j, i] = table[f"ee{i}{j}"] / n
-            prop[:, i, j] = prop[:, j, i] = table[f"cov{i}{j}"] / n
-    emp = (second - np.einsum("ni,nj->nij", mean, mean)) * (n / (n - 1))[:, None, None]
-    tr_emp, tr_prop = np.trace(emp, axis1=1, axis2=2), np.trace(prop, axis1=1, axis2=2)
+_SUMS = ["n", "e0", "e1", "e2"] + [f"{k}{i}{j}" for k in ("ee", "cov") for i in range(3) for j in range(i, 3)]
+
+
+def _point_statistic(sums: np.ndarray, statistic: str) -> np.ndarray:
+    """Per test point, from the draws' sums of :func:`~.runs.uncertainty_records`: ``sums`` is
+    ``(..., P, len(_SUMS))`` (leading axes: bootstrap resamples), the result ``(..., P)``."""
+    n = sums[..., 0]
+    mean = sums[..., 1:4] / n[..., None]
+    second = np.zeros(sums.shape[:-1] + (3, 3))
+    prop = np.zeros_like(second)
+    k = 4
+    for target in (second, prop):
+        for i in range(3):
+            for j in range(i, 3):
+                target[..., i, j] = target[..., j, i] = sums[..., k] / n
+                k += 1
+    emp = (second - mean[..., :, None] * mean[..., None, :]) * (n / (n - 1))[..., None, None]
+    tr_emp, tr_prop = np.trace(emp, axis1=-2, axis2=-1), np.trace(prop, axis1=-2, axis2=-1)
     if statistic == "trace_ratio":
         return tr_emp / tr_prop
     if statistic == "within_3se":  # var(trace S) = 2 tr(C^2) / (n - 1) for Gaussian errors
-        se = np.sqrt(2 * np.einsum("nij,nij->n", emp, emp) / (n - 1))
+        se = np.sqrt(2 * np.einsum("...ij,...ij->...", emp, emp) / (n - 1))
         return (np.abs(tr_emp - tr_prop) < 3 * se).astype(float)
     if statistic == "mse":
-        return np.trace(second, axis1=1, axis2=2)
+        return np.trace(second, axis1=-2, axis2=-1)
     if statistic == "variance":
         return tr_prop
-    return np.einsum("ni,ni->n", mean, mean) - tr_emp / n  # bias2
+    return np.einsum("...i,...i->...", mean, mean) - tr_emp / n  # bias2
+
+
+def mean_over_blocks(here: pd.DataFrame, statistic: str, *, n_boot: int = N_BOOT, seed: int = 0):
+    """The mean over test points of a per-point statistic of the draws, with a 95 % bootstrap
+    interval that resamples *blocks of draws* (the test points share their draws, so resampling
+    points would treat correlated values as independent): ``(estimate, low, high, n_draws, n_points)``."""
+    blocks = sorted(here["block"].unique())
+    points = sorted(here["point"].unique())
+    wide = here.set_index(["block", "point"])[_SUMS].reindex(pd.MultiIndex.from_product([blocks, points]), fill_value=0.0)
+    per_block = wide.to_numpy(float).reshape(len(blocks), len(points), len(_SUMS))
+    estimate = float(_point_statistic(per_block.sum(axis=0), statistic).mean())
+    rng = np.random.default_rng(seed)
+    counts = np.stack([np.bincount(rng.integers(0, len(blocks), len(blocks)), minlength=len(blocks))
+                       for _ in range(n_boot)]).astype(float)
+    totals = (counts @ per_block.reshape(len(blocks), -1)).reshape(n_boot, len(points), len(_SUMS))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        boot = _point_statistic(totals, statistic).mean(axis=1)
+    # resampled blocks repeat draws, which shrinks every variance by about 1/blocks: the interval is
+    # the bootstrap's percentiles shifted by that bias (its median to the estimate)
+    low, high = np.nanpercentile(boot, [2.5, 97.5]) + estimate - np.nanpercentile(boot, 50)
+    if statistic == "within_3se":  # a count of tests, not an estimate: no interval
+        low = high = math.nan
+    return estimate, float(low), float(high), int(per_block[:, 0, 0].sum()), len(points)
 
 
 def _scheme(name: str) -> str:
@@ -236,13 +261,11 @@ def _row(spec: RowSpec, runs: dict) -> dict:
         u = runs["uncertainty"]
         here = u[(u["setting"] == spec.setting) & (u["method"] == spec.a)]
         stat = spec.statistic[3:]
-        values = _point_statistic(here, stat)
-        c = mean_over_points(values)
-        ratio = stat == "trace_ratio"
-        verdict = verdict_of(c.low, c.high) if ratio else ""
-        return {**base, "statistic": f"{stat}: mean over test points, bootstrap over points", "estimate": c.estimate,
-                "low": c.low, "high": c.high, "n": int(here["n"].iloc[0]), "scheme": "seeds", "verdict": verdict,
-                "n_points": len(values)}
+        estimate, low, high, n, n_points = mean_over_blocks(here, stat)
+        verdict = verdict_of(low, high) if stat == "trace_ratio" else ""
+        return {**base, "statistic": f"{stat}: mean over test points, bootstrap over blocks of {UNCERTAINTY_BLOCK} draws",
+                "estimate": estimate, "low": low, "high": high, "n": n, "scheme": "seeds", "verdict": verdict,
+                "n_points": n_points}
     seeds = runs["seeds"]
     a = _seed_values(seeds, spec.setting, spec.a, spec.a_statistic or spec.statistic)
     if spec.b is None:

@@ -29,7 +29,7 @@ from ..experiments import (extrapolation_split, off_surface_split, propagation_m
 from ..linear import decompose_projection, normalize_projection
 from ..methods import fit_method
 from ..scene import Scenario, generate
-from .settings import METHODS, REAL, SELECTION_SPACINGS, SYNTHETIC, UNCERTAINTY, UNCERTAINTY_CHUNK, seeds_of
+from .settings import METHODS, REAL, SELECTION_SPACINGS, SYNTHETIC, UNCERTAINTY, UNCERTAINTY_BLOCK, UNCERTAINTY_CHUNK, seeds_of
 
 __all__ = ["synthetic_records", "selection_records", "real_records", "run_all"]
 
@@ -130,7 +130,8 @@ def uncertainty_records(key: str, seeds) -> tuple[list[dict], list[dict]]:
                     per_draw.append({"setting": key, "seed": int(seed), "method": method,
                                      "statistic": f"centre_error_{side}", "value": float(np.linalg.norm(e[c]))})
             for p in range(len(r["inside95"])):
-                row = {"setting": key, "method": method, "point": p, "n": r["n"], "inside95": r["inside95"][p]}
+                row = {"setting": key, "method": method, "block": int(seed) % 10_000 // UNCERTAINTY_BLOCK, "point": p,
+                       "n": r["n"], "inside95": r["inside95"][p]}
                 row.update({f"e{i}": r["sum_e"][p, i] for i in range(3)})
                 row.update({f"ee{i}{j}": r["sum_ee"][p, i, j] for i in range(3) for j in range(i, 3)})
                 row.update({f"cov{i}{j}": r["sum_cov"][p, i, j] for i in range(3) for j in range(i, 3)})
@@ -212,7 +213,7 @@ def run_all(master_seed: int = 0, *, n_seeds: int | None = None, jobs: int = 2, 
                                columns=["setting", "seed", "method", "statistic", "value"])
     unc_points = pd.DataFrame([r for _, part in unc_out for r in part])
     if len(unc_points):
-        unc_points = unc_points.groupby(["setting", "method", "point"], sort=False).sum().reset_index()
+        unc_points = unc_points.groupby(["setting", "method", "block", "point"], sort=False).sum().reset_index()
     points = pd.DataFrame([r for part, _ in real_out for r in part],
                           columns=["setting", "scheme", "point", "method", "value"])
     draws = pd.DataFrame([r for _, part in real_out for r in part], columns=["setting", "draw", "method", "value"])

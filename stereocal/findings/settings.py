@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["METHODS", "BASIS_METHODS", "UncertaintySetting", "UNCERTAINTY", "UNCERTAINTY_CHUNK", "SyntheticSetting", "RealSetting", "SYNTHETIC", "REAL", "SELECTION_SPACINGS", "N_SEEDS",
+__all__ = ["METHODS", "BASIS_METHODS", "UncertaintySetting", "UNCERTAINTY", "UNCERTAINTY_CHUNK", "UNCERTAINTY_BLOCK", "SyntheticSetting", "RealSetting", "SYNTHETIC", "REAL", "SELECTION_SPACINGS", "N_SEEDS",
            "seeds_of", "setting_text", "LENSES", "NOISES", "OFF_FACES", "EXTENTS"]
 
 #: Seeds per synthetic setting (the verdict rule resamples them).
@@ -142,6 +142,9 @@ UNCERTAINTY = {s.key: s for s in (
 )}
 #: Draws of an uncertainty setting run together in one task.
 UNCERTAINTY_CHUNK = 50
+#: Draws summed together in the per-point table; the intervals of the per-point statistics
+#: resample these blocks (the test points of one draw share its calibration).
+UNCERTAINTY_BLOCK = 10
 
 
 def seeds_of(master_seed: int, n: int = N_SEEDS) -> list[int]:

@@ -81,6 +81,16 @@ STATEMENTS: list[tuple[str, str]] = [
      "and {r:selection-90:cv_estimate/held-out} (pessimistic: each fold calibrates on 80 % of the points). Both "
      "rules pick equally good orders with 808 and 214 points; with 90, the paper's rule picks orders "
      "{v:selection-90:in-sample/cv|" + _BETTER + "} cross-validation's ({r:selection-90:in-sample/cv;.3f})."),
+    ("Every reconstructed point can carry an error bar, which holds where the model does and misses the lens's bias.",
+     "Pixel noise propagated to first order through the linear model's and the paper's least-squares steps "
+     "(notebook 12) gives each reconstructed point a covariance. On a lens-free rig the paper's method's 95 % "
+     "ellipsoids hold {r:unc-lens-0:paper.coverage95;.3f} of the true points, the linear model's "
+     "{r:unc-lens-0:linear.coverage95;.3f} (1,000 draws). With the default lens they hold "
+     "{r:unc-lens-1:paper.coverage95;.3f} and {r:unc-lens-1:linear.coverage95;.3f}: what the covariance misses is "
+     "bias. The first step's camera-centre error is noise with the paper's few central points "
+     "({e:unc-lens-1:paper.centre_error_L;.1f} mm from the truth against a propagated standard deviation of "
+     "{e:unc-lens-1:paper.centre_sd_L;.1f} mm) and lens bias with 100 ({e:unc-lens-1-n100:paper.centre_error_L;.1f} "
+     "against {e:unc-lens-1-n100:paper.centre_sd_L;.1f} mm)."),
     ("The paper's published numbers are not self-consistent.",
      "Its focal lengths are (nearly) the row norms of its matrices, not their focal lengths, one entry of its "
      "left matrix is misprinted, its coefficient vectors fit no reading of eq. (7), and its Fig. 4 statistics "

@@ -257,6 +257,7 @@ def plot_ratio_heatmap(table, *, label: str, title: str, vmin: float, vmax: floa
 _COST_STYLE = {
     "linear": ("linear", "linear (DLT), one camera"),
     "paper": ("paper", "paper's method P=3, Q=2, one camera"),
+    "propagation": ("oracle", "its propagated covariance, one camera"),
     "sweep81": ("paper_fixed", "paper's 81-order sweep, stereo pair"),
     "improved": ("improved", "improved variant, stereo pair"),
     "tsai": ("tsai", "Tsai two-step, one camera"),

@@ -345,6 +345,19 @@ def point_covariances(model, uncertainties, pixels, sigma_obs=None) -> tuple[np.
         if uv.ndim != 2 or uv.shape != (len(uvs[0]), 2) or np.isinf(uv).any():
             raise InputError(f"pixels[{k}]: expected a finite (N, 2) array (NaN where the camera does not see a point)")
     sigma_obs = [u.sigma for u in uncertainties] if sigma_obs is None else list(np.broadcast_to(sigma_obs, len(cameras)))
+    n = len(uvs[0])
+    X, cov = np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
+    for start in range(0, n, POINT_CHUNK):  # bounded memory: the gradients are (points, 3, parameters)
+        part = slice(start, min(start + POINT_CHUNK, n))
+        X[part], cov[part] = _point_covariances(cameras, uncertainties, [uv[part] for uv in uvs], sigma_obs)
+    return X, cov
+
+
+#: Points whose covariances are computed together (the gradients of 20,000 points take about 100 MB).
+POINT_CHUNK = 20_000
+
+
+def _point_covariances(cameras, uncertainties, uvs, sigma_obs):
     parts = [_corrected_and_local(cam, uv) for cam, uv in zip(cameras, uvs)]
     corrected = [p[0] for p in parts]
     Ms = [np.asarray(cam.M, dtype=float) for cam in cameras]

@@ -158,3 +158,19 @@ def test_a_point_that_cannot_be_triangulated_gets_no_covariance(small):
     left[2] = right[2] = np.nan
     X, C = point_covariances(model, uncs, [left, right])
     assert np.isnan(C[2]).all() and np.isfinite(C[[0, 1, 3, 4]]).all()
+
+
+def test_covariances_of_many_points_are_computed_in_chunks_with_the_same_result(small, monkeypatch):
+    """Chunks of 7 points give the covariances of one pass (to the finite differences' round-off),
+    including a chunk that ends the array with fewer points."""
+    import stereocal.uncertainty as U
+
+    d, world, pixels = small
+    model = fit_method("paper", d.calibration, image_size=d.scenario.image_size, orders=(3, 3, 3, 3))
+    uncs = [camera_uncertainty(cam, *d.calibration.view(c), 0.3) for c, cam in enumerate(model.cameras)]
+    pix = [p[:40] for p in d.test.pixels]
+    X, C = point_covariances(model, uncs, pix)
+    monkeypatch.setattr(U, "POINT_CHUNK", 7)
+    X7, C7 = point_covariances(model, uncs, pix)
+    assert np.allclose(X7, X, rtol=0, atol=1e-9)
+    assert np.abs(C7 - C).max() <= 1e-4 * np.abs(C).max()

@@ -67,7 +67,7 @@ class PaperOptions:
         Reading of eq. (7) (see the module docstring).
     scaling : {"image", "bbox", "raw"}
         Coordinates in which the powers of eq. (7) are taken (:meth:`Scaling.make`).
-    dlt : {"m34", "normalized"}
+    formulation : {"m34", "normalized"}
         Formulation of the linear fits: the paper's eq. (5) with ``m34 = 1``, or
         Hartley's normalised DLT (:func:`~stereocal.linear.fit_dlt`).
     n_central : int or None
@@ -83,7 +83,7 @@ class PaperOptions:
 
     basis: str = "tensor"
     scaling: str = "image"
-    dlt: str = "m34"
+    formulation: str = "m34"
     n_central: int | None = 21
     max_condition: float = MAX_CONDITION
     iterations: int = 1
@@ -93,8 +93,8 @@ class PaperOptions:
             raise InputError(f"basis: expected one of {BASES}, got {self.basis!r}")
         if self.scaling not in SCALINGS:
             raise InputError(f"scaling: expected one of {SCALINGS}, got {self.scaling!r}")
-        if self.dlt not in DLT_FORMULATIONS:
-            raise InputError(f"dlt: expected one of {DLT_FORMULATIONS}, got {self.dlt!r}")
+        if self.formulation not in DLT_FORMULATIONS:
+            raise InputError(f"formulation: expected one of {DLT_FORMULATIONS}, got {self.formulation!r}")
         if self.n_central is not None and (isinstance(self.n_central, bool) or int(self.n_central) != self.n_central
                                            or self.n_central < MIN_DLT_POINTS):
             raise InputError(f"n_central: the linear fit needs an integer of at least {MIN_DLT_POINTS} points "
@@ -121,7 +121,7 @@ class PaperCamera:
         Indices of the calibration points used for ``M_initial``.
     iterations : int
         Number of times steps 1-3 were run (1 for the paper's method).
-    hull : ndarray (K, 2), optional
+    hull : ndarray (H, 2), optional
         Vertices of the convex hull of the calibration pixels, counter-clockwise:
         the image region where the polynomials were fitted (:meth:`outside`).
     """
@@ -221,14 +221,14 @@ class PaperCamera:
 def _inside_convex(hull: np.ndarray, pixels: np.ndarray) -> np.ndarray:
     """Which pixels lie in (or on) a counter-clockwise convex polygon: the fan of triangles from its
     first vertex, each pixel's triangle found by a binary search over the fan's directions
-    (``O(N log K)``: cheap whatever the hull's size)."""
+    (``O(N log H)``: cheap whatever the hull's size)."""
     v0, rest = hull[0], hull[1:] - hull[0]
     rel = pixels - v0
 
     def cross(a, b):
         return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
-    # side of each pixel against every fan direction would be N x K; the directions are sorted by
+    # side of each pixel against every fan direction would be N x H; the directions are sorted by
     # angle, so the number of directions a pixel is left of is found by bisection on their angles
     angles = np.arctan2(rest[:, 1], rest[:, 0])
     base = angles[0]
@@ -295,24 +295,24 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
                            min_rig_conditioning=min_rig_conditioning)[0]
 
 
-def _central_search(image, n, center, world, rig=None, *, min_conditioning=MIN_CENTRAL_CONDITIONING,
+def _central_search(image, n, center, world, transforms=None, *, min_conditioning=MIN_CENTRAL_CONDITIONING,
                     min_rig_conditioning=MIN_CENTRAL_RIG_CONDITIONING):
     """:func:`central_points`, and the normal equations of the chosen points at their own
-    scale (``None`` if not tested), which the central fit reuses. ``rig``: the
+    scale (``None`` if not tested), which the central fit reuses. ``transforms``: the
     :func:`~stereocal.linear.hartley_transforms` of all the points, if the caller has them."""
     d2 = ((image - np.asarray(center, dtype=float)) ** 2).sum(axis=1)
     order = np.argsort(d2, kind="stable")
     if world is None or n >= len(order):
         return np.sort(order[:n]), None
 
-    rig = hartley_transforms(world, image) if rig is None else rig
+    transforms = hartley_transforms(world, image) if transforms is None else transforms
     tested = {}
 
     def well_posed(k: int) -> bool:  # both conditionings from normal matrices (their eigenvalues)
         sub = np.sort(order[:k])
         own = tested[k] = dlt_normal_equations(world[sub], image[sub][None])
         ratio_own, ratio_rig = inverse_conditions(own, dlt_normal_equations(world[sub], image[sub][None],
-                                                                           transforms=rig))
+                                                                           transforms=transforms))
         return bool(ratio_own[0] >= min_conditioning and ratio_rig[0] >= min_rig_conditioning)
 
     lo, hi = n, n  # lo fails (or is the start), hi is the candidate
@@ -424,7 +424,7 @@ class OrderFamily:
     central : ndarray of int
     du, dv : dict
         Order -> fitted :class:`AxisPolynomial`.
-    M : dict
+    M_by_orders : dict
         ``(P, Q)`` -> refitted M (eq. 8).
     failures : dict
         ``("u" or "v", order)`` -> why that polynomial could not be fitted.
@@ -437,7 +437,7 @@ class OrderFamily:
     central: np.ndarray
     du: dict
     dv: dict
-    M: dict
+    M_by_orders: dict
     failures: dict = field(default_factory=dict)
     at_points: tuple = ({}, {})
 
@@ -462,10 +462,10 @@ class OrderFamily:
 
     def camera(self, P: int, Q: int, iterations: int = 1, hull: np.ndarray | None = None) -> PaperCamera:
         """The :class:`PaperCamera` of orders ``(P, Q)`` (``hull``: see :class:`PaperCamera`)."""
-        if (P, Q) not in self.M:
+        if (P, Q) not in self.M_by_orders:
             raise IllConditionedError(f"orders: (P, Q) = ({P}, {Q}) could not be fitted: "
                                       f"{self.failures.get(('u', P)) or self.failures.get(('v', Q))}")
-        return PaperCamera(self.M[(P, Q)], self.M_initial, ErrorModel(self.du[P], self.dv[Q]), self.central,
+        return PaperCamera(self.M_by_orders[(P, Q)], self.M_initial, ErrorModel(self.du[P], self.dv[Q]), self.central,
                            iterations, hull)
 
 
@@ -486,11 +486,11 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
     if checked:
         check_calibration_points(world, image)
     image_size = None if image_size is None else as_image_size(image_size)
-    rig = hartley_transforms(world, image)  # shared by the central search and the refits
+    transforms = hartley_transforms(world, image)  # shared by the central search and the refits
     if initial is None:
         n = effective_n_central(len(world), options.n_central)
-        central, equations = _central_search(image, n, _center_of(image_size, image), world, rig)
-        M_initial = _central_fit(world[central], image[central], options.dlt, equations)
+        central, equations = _central_search(image, n, _center_of(image_size, image), world, transforms)
+        M_initial = _central_fit(world[central], image[central], options.formulation, equations)
     else:
         M_initial, central = initial
     error = project(M_initial, world) - image  # eq. (6): delta = ideal - observed
@@ -511,7 +511,7 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
         corrected = np.empty((len(pairs), len(image), 2))  # eq. (8): every pair's corrected points
         corrected[:, :, 0] = image[:, 0] + np.stack([at_u[P] for P, _ in pairs])
         corrected[:, :, 1] = image[:, 1] + np.stack([at_v[Q] for _, Q in pairs])
-        family.M.update(zip(pairs, refit_dlt(world, corrected, formulation=options.dlt, world_transform=rig[0])))
+        family.M_by_orders.update(zip(pairs, refit_dlt(world, corrected, formulation=options.formulation, world_transform=transforms[0])))
     return family
 
 
@@ -569,11 +569,11 @@ def fit_paper_camera(world, image, *, image_size=None, orders=(3, 2),
     fam = fit_order_family(world, image, [P], [Q], image_size=image_size, options=options)
     done = 1
     while done < options.iterations:
-        M_prev = fam.M[(P, Q)]
+        M_prev = fam.M_by_orders[(P, Q)]
         fam = fit_order_family(world, image, [P], [Q], image_size=image_size, options=options,
                                initial=(M_prev, fam.central))
         done += 1
-        if _relative_change(M_prev, fam.M[(P, Q)]) < 1e-10:
+        if _relative_change(M_prev, fam.M_by_orders[(P, Q)]) < 1e-10:
             break
     return fam.camera(P, Q, done, hull=_convex_hull(np.asarray(image, dtype=float)))
 

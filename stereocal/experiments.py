@@ -18,7 +18,7 @@ from .methods import fit_method
 from .scene import Scenario, SyntheticStereo, cube_points, generate, observe_points, visible_mask
 from .evaluation import error_statistics
 
-__all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_methods",
+__all__ = ["MethodSpec", "DEFAULT_SPECS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "scan_options", "extrapolation_split",
            "off_surface_split", "scan_transform",
            "selection_bias", "summarise_selection_bias", "fig4_readings", "propagation_monte_carlo",
@@ -27,7 +27,7 @@ __all__ = ["MethodSpec", "DEFAULT_METHODS", "normalise_methods", "evaluate_metho
 #: label -> (method name, options)
 MethodSpec = Mapping[str, tuple[str, dict]]
 
-DEFAULT_METHODS: dict[str, tuple[str, dict]] = {
+DEFAULT_SPECS: dict[str, tuple[str, dict]] = {
     "linear": ("linear", {}),
     "paper": ("paper", {}),
     "tsai": ("tsai", {}),
@@ -43,7 +43,7 @@ def normalise_methods(methods) -> dict[str, tuple[str, dict]]:
     return {m: (m, {}) for m in methods}
 
 
-def evaluate_methods(data: SyntheticStereo, methods=DEFAULT_METHODS, *, on: str = "test",
+def evaluate_methods(data: SyntheticStereo, methods=DEFAULT_SPECS, *, on: str = "test",
                      quiet: bool = True) -> pd.DataFrame:
     """Fit each method on ``data.calibration`` and reconstruct ``data.<on>``.
 
@@ -97,7 +97,7 @@ def _scan(label: str, values: Sequence, seeds: Sequence[int], make_data, methods
     return out[["param", "value", "seed"] + [c for c in out.columns if c not in ("param", "value", "seed")]]
 
 
-def scan(param: str, values: Sequence, methods=DEFAULT_METHODS, *, base: Scenario = Scenario(n_test=0),
+def scan(param: str, values: Sequence, methods=DEFAULT_SPECS, *, base: Scenario = Scenario(n_test=0),
          seeds: Sequence[int] = (0,), on: str = "test", progress: bool = False) -> pd.DataFrame:
     """Held-out error of each method as one scenario parameter varies, over seeds.
 
@@ -118,7 +118,7 @@ def summarise_scan(table: pd.DataFrame, stat: str = "mean_dist") -> pd.DataFrame
     return out.reset_index()
 
 
-def fit_methods(data: SyntheticStereo, methods=DEFAULT_METHODS, *, quiet: bool = True) -> dict:
+def fit_methods(data: SyntheticStereo, methods=DEFAULT_SPECS, *, quiet: bool = True) -> dict:
     """Fit each method on ``data.calibration``; returns ``label -> RigModel``."""
     out = {}
     with warnings.catch_warnings():
@@ -172,7 +172,7 @@ def off_surface_split(data: SyntheticStereo, distance: float, *, seed_offset: in
     return replace(data, test=noisy, test_true=true)
 
 
-def scan_transform(name: str, values: Sequence, transform, methods=DEFAULT_METHODS, *,
+def scan_transform(name: str, values: Sequence, transform, methods=DEFAULT_SPECS, *,
                    base: Scenario = Scenario(n_test=0), seeds: Sequence[int] = (0,),
                    progress: bool = False) -> pd.DataFrame:
     """Like :func:`scan`, but each value transforms the generated data (``transform(data, value)``),
@@ -194,8 +194,8 @@ def fig4_readings(factors: Sequence[float], *, base: Scenario = Scenario(n_test=
     "most" too large, 0 to 3 mm). ``factors`` scale the default lens (negative:
     the opposite distortion). One row per factor, means over ``seeds``.
     """
-    readings = {"A": ("linear", {"dlt": "m34"}), "A, normalised": ("linear", {}),
-                "B": ("linear", {"dlt": "m34", "n_central": n_central})}
+    readings = {"A": ("linear", {"formulation": "m34"}), "A, normalised": ("linear", {}),
+                "B": ("linear", {"formulation": "m34", "n_central": n_central})}
     rows = []
     for factor in factors:
         per_seed = []

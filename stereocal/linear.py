@@ -61,8 +61,8 @@ def dlt_design_matrix(world: np.ndarray, image: np.ndarray) -> np.ndarray:
 
 
 def _similarity(points: np.ndarray) -> np.ndarray:
-    """Hartley normalisation of a point set ``(N, dim)``, or of each set of a stack ``(K, N, dim)``:
-    centroid to the origin, mean distance sqrt(dim). Returns ``(dim + 1, dim + 1)`` (or ``(K, ...)``).
+    """Hartley normalisation of a point set ``(N, dim)``, or of each set of a stack ``(S, N, dim)``:
+    centroid to the origin, mean distance sqrt(dim). Returns ``(dim + 1, dim + 1)`` (or ``(S, ...)``).
 
     Written with products rather than reductions along short axes: this runs
     several times per calibration, where numpy's per-call cost dominates.
@@ -188,7 +188,7 @@ def fit_dlt(world, image, *, formulation: str = "normalized") -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class DLTNormalEquations:
     """The normal matrices ``A^T A`` of eq. (5)'s homogeneous 2N x 12 system for one set of
-    world points and a stack of K pixel sets, in Hartley's normalised coordinates.
+    world points and a stack of S pixel sets, in Hartley's normalised coordinates.
 
     Built by :func:`dlt_normal_equations`. One matrix serves the conditioning
     test (:meth:`inverse_conditions`) and both formulations of the fit
@@ -196,10 +196,10 @@ class DLTNormalEquations:
 
     Attributes
     ----------
-    normal : ndarray (K, 12, 12)
+    normal : ndarray (S, 12, 12)
     Tw : ndarray (4, 4)
         The world points' normalising similarity.
-    Ti : ndarray (K, 3, 3)
+    Ti : ndarray (S, 3, 3)
         Each pixel set's.
     world : ndarray (N, 3)
         The world points (for the sign of M).
@@ -215,7 +215,7 @@ class DLTNormalEquations:
         return eigh_stack(self.normal)  # once per object: the conditioning and the normalised fit share it
 
     def inverse_conditions(self) -> np.ndarray:
-        """``sigma_11 / sigma_1`` of each set's normalised system, as :func:`dlt_conditioning`, shape (K,).
+        """``sigma_11 / sigma_1`` of each set's normalised system, as :func:`dlt_conditioning`, shape (S,).
 
         The square root of the normal matrix's second-smallest to largest
         eigenvalue (the squares of the singular values). Its relative error is
@@ -226,7 +226,7 @@ class DLTNormalEquations:
         return np.sqrt(np.maximum(lam[:, 1], 0.0) / lam[:, -1])
 
     def solve(self, formulation: str = "normalized") -> np.ndarray:
-        """The K projection matrices ``(K, 3, 4)`` in the caller's coordinates, signed to put the points in front.
+        """The S projection matrices ``(S, 3, 4)`` in the caller's coordinates, signed to put the points in front.
 
         ``"normalized"``: the smallest eigenvector, scaled to ``|m3| = 1``.
         ``"m34"``: the least squares with ``m34 = 1``, which in normalised
@@ -242,7 +242,7 @@ class DLTNormalEquations:
         which the eigendecomposition gives (every other matrix keeps the LU
         solution, bit for bit).
         """
-        K = len(self.normal)
+        n_sets = len(self.normal)
         if formulation == "normalized":
             m = self._eigen[1][:, :, 0]
         else:
@@ -252,7 +252,7 @@ class DLTNormalEquations:
             if singular.any():
                 y[singular] = self._eigen[1][singular, :, 0]
             m = y / (y @ c)[:, None]
-        M = _similarity_inverse(self.Ti) @ m.reshape(K, 3, 4) @ self.Tw
+        M = _similarity_inverse(self.Ti) @ m.reshape(n_sets, 3, 4) @ self.Tw
         if formulation == "normalized":
             M = M / np.linalg.norm(M[:, 2, :3], axis=1)[:, None, None]
         return _orient(M, self.world)
@@ -271,7 +271,7 @@ def inverse_conditions(*equations: DLTNormalEquations) -> list[np.ndarray]:
 
 
 def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=None) -> DLTNormalEquations:
-    """The :class:`DLTNormalEquations` of the world points ``(N, 3)`` and a stack of pixel sets ``(K, N, 2)``.
+    """The :class:`DLTNormalEquations` of the world points ``(N, 3)`` and a stack of pixel sets ``(S, N, 2)``.
 
     ``transforms = (Tw, Ti)`` (:func:`hartley_transforms` of a reference set)
     normalises with those instead of each set's own; either may be None (the
@@ -283,31 +283,31 @@ def dlt_normal_equations(world: np.ndarray, images: np.ndarray, *, transforms=No
     every ``G`` of the stack from one matrix product, and placed by another.
     """
     images = np.asarray(images, dtype=float)
-    K, n = images.shape[:2]
+    n_sets, n = images.shape[:2]
     Tw, Ti = (None, None) if transforms is None else transforms
     Tw = _similarity(world) if Tw is None else Tw
-    Ti = _similarity(images) if Ti is None else np.broadcast_to(Ti, (K, 3, 3))
+    Ti = _similarity(images) if Ti is None else np.broadcast_to(Ti, (n_sets, 3, 3))
     Xh = np.ones((n, 4))
     Xh[:, :3] = world * Tw[0, 0] + Tw[:3, 3]
     im = images * Ti[:, 0, 0, None, None] + Ti[:, None, :2, 2]
-    weights = np.ones((K, 4, n))
+    weights = np.ones((n_sets, 4, n))
     weights[:, 1:3] = np.swapaxes(im, 1, 2)
     weights[:, 3] = np.einsum("kni,kni->kn", im, im)
-    G = (weights.reshape(4 * K, n) @ np.einsum("ni,nj->nij", Xh, Xh).reshape(n, 16)).reshape(K, 64)
-    return DLTNormalEquations((G @ _BLOCKS).reshape(K, 12, 12), Tw, Ti, world)
+    G = (weights.reshape(4 * n_sets, n) @ np.einsum("ni,nj->nij", Xh, Xh).reshape(n, 16)).reshape(n_sets, 64)
+    return DLTNormalEquations((G @ _BLOCKS).reshape(n_sets, 12, 12), Tw, Ti, world)
 
 
 def _block_placement() -> np.ndarray:
     """The 64 x 144 matrix of zeros and +-1 that places ``G(1), G(u), G(v), G(u^2 + v^2)`` (flattened)
     into N's blocks (:func:`dlt_normal_equations`): one exact matrix product instead of seven copies."""
-    S = np.zeros((4, 4, 4, 12, 12))
+    placement = np.zeros((4, 4, 4, 12, 12))
     for i in range(4):
         for j in range(4):
-            S[0, i, j, i, j] = S[0, i, j, 4 + i, 4 + j] = 1.0
-            S[1, i, j, i, 8 + j] = S[1, i, j, 8 + i, j] = -1.0
-            S[2, i, j, 4 + i, 8 + j] = S[2, i, j, 8 + i, 4 + j] = -1.0
-            S[3, i, j, 8 + i, 8 + j] = 1.0
-    return S.reshape(64, 144)
+            placement[0, i, j, i, j] = placement[0, i, j, 4 + i, 4 + j] = 1.0
+            placement[1, i, j, i, 8 + j] = placement[1, i, j, 8 + i, j] = -1.0
+            placement[2, i, j, 4 + i, 8 + j] = placement[2, i, j, 8 + i, 4 + j] = -1.0
+            placement[3, i, j, 8 + i, 8 + j] = 1.0
+    return placement.reshape(64, 144)
 
 
 _BLOCKS = _block_placement()
@@ -315,7 +315,7 @@ _BLOCKS = _block_placement()
 
 def refit_dlt(world: np.ndarray, images: np.ndarray, *, formulation: str = "normalized",
               world_transform: np.ndarray | None = None) -> np.ndarray:
-    """The DLT of the same world points for a stack of pixel sets: ``(K, 3, 4)`` from ``images (K, N, 2)``.
+    """The DLT of the same world points for a stack of pixel sets: ``(S, 3, 4)`` from ``images (S, N, 2)``.
 
     For the refits of the paper's method (eq. 8): the world points were
     checked by the fit at the method's entry and the pixels only moved by the
@@ -404,10 +404,10 @@ class Decomposition:
 
 
 def normalize_projection(M) -> np.ndarray:
-    """Scale M so that ``|m3| = 1`` and ``det(M[:, :3]) > 0`` (the proper sign); M may be a stack ``(K, 3, 4)``."""
+    """Scale M so that ``|m3| = 1`` and ``det(M[:, :3]) > 0`` (the proper sign); M may be a stack ``(S, 3, 4)``."""
     M = np.asarray(M, dtype=float) if np.ndim(M) == 3 else as_matrix(M, "M", (3, 4))
     if M.shape[-2:] != (3, 4) or not np.isfinite(M).all():
-        raise InputError(f"M: expected finite matrices of shape (3, 4) or (K, 3, 4), got shape {M.shape}")
+        raise InputError(f"M: expected finite matrices of shape (3, 4) or (S, 3, 4), got shape {M.shape}")
     # (one matrix: the norm's own summation, as before, so that printed round-off does not move)
     n3 = np.linalg.norm(M[2, :3]) if M.ndim == 2 else np.linalg.norm(M[:, 2, :3], axis=1)
     if not (n3 >= 1e-300).all():

@@ -213,7 +213,7 @@ class RigModel:
         return out
 
 
-def fit_linear_camera(world, image, *, image_size=None, dlt: str = "normalized",
+def fit_linear_camera(world, image, *, image_size=None, formulation: str = "normalized",
                       n_central: int | None = None) -> LinearCamera:
     """DLT (eq. 5) on all points, or with ``n_central`` on the points nearest the image
     centre only (:func:`~stereocal.correction.central_points`, the linear fit of the
@@ -224,7 +224,7 @@ def fit_linear_camera(world, image, *, image_size=None, dlt: str = "normalized",
                   else (np.nanmin(image, axis=0) + np.nanmax(image, axis=0)) / 2.0)
         idx = central_points(image, int(n_central), centre, np.asarray(world, dtype=float))
         world, image = np.asarray(world, dtype=float)[idx], image[idx]
-    return LinearCamera(fit_dlt(world, image, formulation=dlt))
+    return LinearCamera(fit_dlt(world, image, formulation=formulation))
 
 
 #: Methods whose lens model needs a proper rotation (a right-handed world frame).
@@ -317,7 +317,7 @@ def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigMo
         Passed to the method's fitter. For ``paper`` and ``improved``: ``orders``
         (fixed, ``(P_1, Q_1, ..., P_C, Q_C)``), the fields of
         :class:`~stereocal.correction.PaperOptions` and of
-        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``dlt`` and ``n_central``.
+        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``formulation`` and ``n_central``.
     """
     if name == "oracle":
         if truth is None or not all(isinstance(c, Camera) for c in truth) or len(truth) != points.n_cameras:

@@ -38,7 +38,7 @@ def singular_values(A: np.ndarray) -> np.ndarray:
 
 
 def eigh_stack(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``numpy.linalg.eigh`` of a short stack of symmetric matrices ``(K, n, n)``, by ``dsyevd``."""
+    """``numpy.linalg.eigh`` of a short stack of symmetric matrices ``(S, n, n)``, by ``dsyevd``."""
     lam, vec = np.empty(N.shape[:2]), np.empty(N.shape)
     for k, matrix in enumerate(N):
         lam[k], vec[k], info = scipy.linalg.lapack.dsyevd(matrix, lower=1)
@@ -48,10 +48,10 @@ def eigh_stack(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def solve_stack(N: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``numpy.linalg.solve`` of a short stack of matrices ``(K, n, n)`` for one right-hand side
+    """``numpy.linalg.solve`` of a short stack of matrices ``(S, n, n)`` for one right-hand side
     ``(n,)``, by ``dgesv``.
 
-    Returns the solutions ``(K, n)`` and which matrices were exactly singular
+    Returns the solutions ``(S, n)`` and which matrices were exactly singular
     (LU met a zero pivot; their rows of the solution are NaN): the caller
     decides what a singular matrix means.
     """

@@ -409,10 +409,10 @@ class ErrorModel:
                 break
             J, r, det = J[~done], r[~done], det[~done]
             with np.errstate(divide="ignore", invalid="ignore"):
-                du = (J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1]) / det
-                dv = (J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0]) / det
-            u[step, 0] -= du
-            u[step, 1] -= dv
+                shift_u = (J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1]) / det
+                shift_v = (J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0]) / det
+            u[step, 0] -= shift_u
+            u[step, 1] -= shift_v
             diverged = ~np.isfinite(u[step]).all(axis=1)
             active[step[diverged]] = False
         with np.errstate(all="ignore"):

@@ -87,7 +87,7 @@ def _reprojection(model: RigModel, points) -> dict:
     return {"reprojection_rms_px": rms}
 
 
-def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points, sizes) -> list[str]:
+def _flags(name: str, entry: dict, diagnostics: list[dict], model: RigModel, points, sizes) -> list[str]:
     """What the in-sample fit says is wrong.
 
     A model with a lens correction that ends above the DLT's in-sample RMS
@@ -100,7 +100,7 @@ def _flags(name: str, entry: dict, dlt: list[dict], model: RigModel, points, siz
     if name == "linear":
         return []
     flags = []
-    for c, d in enumerate(dlt):
+    for c, d in enumerate(diagnostics):
         if name in ("paper", "improved"):
             flag = _central_outlier(model.cameras[c], points, c, sizes[c])
             flags += [flag] if flag else []
@@ -164,7 +164,7 @@ def _uncertainty_entry(model, points, sigma) -> dict | None:
             "cameras": [u.to_dict() for u in uncs]}
 
 
-def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress, sigma=None) -> dict:
+def _method_entry(name, points, *, sizes, scheme, test, options, diagnostics, progress, sigma=None) -> dict:
     if progress is not None:  # each step weighed by its method's cost
         progress = functools.partial(progress, FIT_COST.get(name, 1))
     fit = method_fitter(name, image_size=sizes, **options)
@@ -202,7 +202,7 @@ def _method_entry(name, points, *, sizes, scheme, test, options, dlt, progress, 
             return {"error": "no point could be evaluated (none is seen by two cameras, or the model cannot "
                              "project any held-out point)"}
     entry.update(_reprojection(model, points))
-    entry["flags"] = _flags(name, entry, dlt, model, points, sizes)
+    entry["flags"] = _flags(name, entry, diagnostics, model, points, sizes)
     entry["orders"] = model.orders_text(points.names) or None
     entry["notes"] = list(model.notes)
     entry["calibration"] = model.to_dict()
@@ -271,16 +271,16 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
             raise InputError(f"--pixel-sigma: expected one positive noise (px), or one per camera "
                              f"({points.n_cameras}), got {pixel_sigma!r}")
         pixel_sigma = list(np.broadcast_to(values, points.n_cameras))
-    dlt = linear_diagnostics(points)
+    diagnostics = linear_diagnostics(points)
     result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,
               "cameras": list(points.names), "image_size": [list(s) for s in sizes],
               "unit": "px" if points.n_cameras == 1 else "world",
               "evaluation": {"scheme": "test set", "n_test": len(test)} if test is not None else scheme.to_dict(),
-              "linear_diagnostics": dlt, "notes": [], "methods": {}, "pixel_sigma_given": pixel_sigma is not None}
+              "linear_diagnostics": diagnostics, "notes": [], "methods": {}, "pixel_sigma_given": pixel_sigma is not None}
     for name in methods:
         opts = {"orders": tuple(orders)} if orders is not None and name == "paper" else {}
         result["methods"][name] = _method_entry(name, points, sizes=sizes, scheme=scheme, test=test,
-                                                options=opts, dlt=dlt, progress=progress, sigma=pixel_sigma)
+                                                options=opts, diagnostics=diagnostics, progress=progress, sigma=pixel_sigma)
     result["notes"] = _notes(result, points)
     return result
 

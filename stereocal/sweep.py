@@ -161,19 +161,19 @@ def _combination_errors(families, points, orders, *, calibration: bool = False) 
     seen = points.seen
     per_camera = []
     for fam, uv, s in zip(families, points.pixels, seen):
-        pairs = [pq for pq in itertools.product(orders, orders) if pq in fam.M]
+        pairs = [pq for pq in itertools.product(orders, orders) if pq in fam.M_by_orders]
         if not pairs:
             return [], np.empty((0, len(points), 3))
-        du, dv = fam.at_points if calibration else fam.errors_at(uv[s])
+        du_values, dv_values = fam.at_points if calibration else fam.errors_at(uv[s])
         where = slice(None) if s.all() else s
         corrected = np.repeat(uv[None], len(pairs), axis=0)
-        corrected[:, where, 0] += np.stack([du[P] for P, _ in pairs])
-        corrected[:, where, 1] += np.stack([dv[Q] for _, Q in pairs])
-        per_camera.append((pairs, camera_normal_terms(np.stack([fam.M[pq] for pq in pairs]), corrected)))
+        corrected[:, where, 0] += np.stack([du_values[P] for P, _ in pairs])
+        corrected[:, where, 1] += np.stack([dv_values[Q] for _, Q in pairs])
+        per_camera.append((pairs, camera_normal_terms(np.stack([fam.M_by_orders[pq] for pq in pairs]), corrected)))
     combos = [sum(pqs, ()) for pqs in itertools.product(*(pairs for pairs, _ in per_camera))]
     ok = seen.sum(axis=0) >= 2
     every = bool(ok.all())
-    # Coordinates planar, (combination, axis, point), as the solve returns them and the statistics
+    # Coordinates first, (combination, axis, point), as the solve returns them and the statistics
     # reduce them; returned as the (combination, point, axis) view.
     errors = np.empty((len(combos), 3, len(points))) if every else np.full((len(combos), 3, len(points)), np.nan)
     ok = np.flatnonzero(ok)
@@ -193,7 +193,7 @@ def _combination_errors(families, points, orders, *, calibration: bool = False) 
             part = first[:, b:b + block]
             total = np.add(part[:, :, None], rest[:, None], out=np.empty((10, part.shape[1]) + rest.shape[1:]))
             rows = slice(b * rest.shape[1], (b + part.shape[1]) * rest.shape[1])
-            X = solve_normal_terms(total.reshape(10, -1, rest.shape[2]), planar=True)
+            X = solve_normal_terms(total.reshape(10, -1, rest.shape[2]), coordinates_first=True)
             errors[rows, :, idx] = X.transpose(1, 0, 2) - points.world[idx].T
     return combos, errors.transpose(0, 2, 1)
 
@@ -264,16 +264,16 @@ def cross_validate_orders(calibration, *, image_size=None, options: PaperOptions
     combos = list(itertools.product(orders, repeat=2 * calibration.n_cameras))
     position = {c: k for k, c in enumerate(combos)}
     n = len(calibration)
-    # every combination's held-out errors in one planar array (combination, axis, point), filled fold by
+    # every combination's held-out errors in one array, coordinates first (combination, axis, point), filled fold by
     # fold: no per-fold copies to stack, whatever the number of points
-    planar = np.full((len(combos), 3, n), np.nan)
+    by_axis = np.full((len(combos), 3, n), np.nan)
     fitted = np.zeros(len(combos), dtype=int)
     for held in kfold_indices(n, folds, seed):
         train = np.setdiff1d(np.arange(n), held)
         families = _families(calibration.subset(train), orders, options, image_size, False, checked=False)
         done, errors = _combination_errors(families, calibration.subset(held), orders)
         for combo, e in zip(done, errors):
-            planar[position[combo]][:, held] = e.T
+            by_axis[position[combo]][:, held] = e.T
             fitted[position[combo]] += 1
     keep = np.flatnonzero(fitted == len(kfold_indices(n, folds, seed)))
     if len(keep) < len(combos):
@@ -283,8 +283,8 @@ def cross_validate_orders(calibration, *, image_size=None, options: PaperOptions
         raise IllConditionedError("candidate_orders: no order combination can be fitted in every "
                                   "cross-validation fold; lower the orders or add points")
     if len(keep) < len(combos):
-        planar = planar[keep]
-    return _table([combos[k] for k in keep], planar.transpose(0, 2, 1), order_columns(calibration.names))
+        by_axis = by_axis[keep]
+    return _table([combos[k] for k in keep], by_axis.transpose(0, 2, 1), order_columns(calibration.names))
 
 
 def camera_order_table(world, image, *, image_size=None, options: PaperOptions = PaperOptions(),
@@ -307,10 +307,10 @@ def camera_order_table(world, image, *, image_size=None, options: PaperOptions =
         fam = fit_order_family(world[train], image[train], orders, orders, image_size=image_size,
                                options=options, strict=False, checked=False)
         uv = image[held]
-        du, dv = fam.errors_at(uv)
-        skipped |= set(itertools.product(orders, orders)) - set(fam.M)
-        for (P, Q), M in fam.M.items():
-            residual = uv + np.column_stack([du[P], dv[Q]]) - project(M, world[held])
+        du_values, dv_values = fam.errors_at(uv)
+        skipped |= set(itertools.product(orders, orders)) - set(fam.M_by_orders)
+        for (P, Q), M in fam.M_by_orders.items():
+            residual = uv + np.column_stack([du_values[P], dv_values[Q]]) - project(M, world[held])
             pooled.setdefault((P, Q), []).append(residual)
     complete = {pq: np.vstack(v) for pq, v in pooled.items() if pq not in skipped}
     if not complete:

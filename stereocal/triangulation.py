@@ -47,9 +47,9 @@ def camera_normal_terms(M, pixels) -> np.ndarray:
     residual is the point's depth times its pixel error, in every camera alike,
     whatever scale the calibration returned M in. ``pixels`` has shape
     ``(..., N, 2)``; zero where the camera does not see the point (NaN pixels).
-    ``M`` may be a stack ``(K, 3, 4)`` (one camera calibrated K ways, the
-    sweep's order pairs) with ``pixels`` of shape ``(K, N, 2)``: the result is
-    then ``(10, K, N)``.
+    ``M`` may be a stack ``(S, 3, 4)`` (one camera calibrated S ways, the
+    sweep's order pairs) with ``pixels`` of shape ``(S, N, 2)``: the result is
+    then ``(10, S, N)``.
     """
     M = normalize_projection(M)
     uv = np.asarray(pixels, dtype=float)
@@ -116,9 +116,9 @@ def _rayleigh(n4, n9, x, shift) -> np.ndarray:
     return (n4[0] * x0 + n4[1] * x1 + n4[2] * x2 + shift * norm2 + n9) / (1.0 + norm2)
 
 
-def solve_normal_terms(n, *, method: str = "homogeneous", planar: bool = False) -> np.ndarray:
+def solve_normal_terms(n, *, method: str = "homogeneous", coordinates_first: bool = False) -> np.ndarray:
     """Least-squares points ``(..., 3)`` from packed normal matrices ``(10, ...)``
-    (``planar=True``: ``(3, ...)``, each coordinate contiguous, as the solve computes them).
+    (``coordinates_first=True``: ``(3, ...)``, each coordinate contiguous, as the solve computes them).
 
     ``"inhomogeneous"`` fixes the fourth coordinate to 1 and solves the 3x3
     system ``N3 X = -n4``, as the paper words eq. (9). ``"homogeneous"`` takes
@@ -146,7 +146,7 @@ def solve_normal_terms(n, *, method: str = "homogeneous", planar: bool = False) 
     for k in range(0, flat.shape[1], CHUNK):
         _solve_chunk(flat[:, k:k + CHUNK], method, X[:, k:k + CHUNK])
     X = X.reshape((3,) + n.shape[1:])
-    return X if planar else np.ascontiguousarray(np.moveaxis(X, 0, -1))
+    return X if coordinates_first else np.ascontiguousarray(np.moveaxis(X, 0, -1))
 
 
 #: Points solved together by :func:`solve_normal_terms` (a few hundred kB of work arrays).

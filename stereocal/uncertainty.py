@@ -66,12 +66,12 @@ def _projection_gradients(M: np.ndarray, world: np.ndarray) -> tuple[np.ndarray,
     Xh = np.column_stack([world, np.ones(len(world))])
     w = Xh @ M[2]
     u, v = (Xh @ M[0]) / w, (Xh @ M[1]) / w
-    du, dv = np.zeros((len(world), 12)), np.zeros((len(world), 12))
-    du[:, 0:4] = Xh / w[:, None]
-    du[:, 8:12] = -(u / w)[:, None] * Xh
-    dv[:, 4:8] = Xh / w[:, None]
-    dv[:, 8:12] = -(v / w)[:, None] * Xh
-    return du, dv
+    grad_u, grad_v = np.zeros((len(world), 12)), np.zeros((len(world), 12))
+    grad_u[:, 0:4] = Xh / w[:, None]
+    grad_u[:, 8:12] = -(u / w)[:, None] * Xh
+    grad_v[:, 4:8] = Xh / w[:, None]
+    grad_v[:, 8:12] = -(v / w)[:, None] * Xh
+    return grad_u, grad_v
 
 
 def _m34_jacobian(world: np.ndarray, pixels: np.ndarray, M: np.ndarray) -> np.ndarray:

@@ -127,7 +127,7 @@ def test_paper_method_beats_linear_on_the_default_scenario(default_data):
 
 def test_bad_arguments(default_data):
     d = default_data
-    for field, bad in (("basis", "spline"), ("scaling", "log"), ("dlt", "paper"), ("n_central", 4),
+    for field, bad in (("basis", "spline"), ("scaling", "log"), ("formulation", "paper"), ("n_central", 4),
                        ("iterations", 0), ("max_condition", 0.5)):
         with pytest.raises(InputError, match=field):
             PaperOptions(**{field: bad})
@@ -200,24 +200,24 @@ def test_outside_flags_pixels_beyond_the_calibrated_region(default_data):
     assert np.array_equal(again.outside(probes), cam.outside(probes))
 
 
-@pytest.mark.parametrize("dlt", ["m34", "normalized"])
+@pytest.mark.parametrize("formulation", ["m34", "normalized"])
 @pytest.mark.parametrize("orders", [(3, 2), (4, 4), (2, 3)])
-def test_paper_camera_equals_the_steps_done_one_by_one(default_data, dlt, orders):
+def test_paper_camera_equals_the_steps_done_one_by_one(default_data, formulation, orders):
     """The shared-work pipeline (normal equations, one QR, kept corrections) returns what the
     paper's steps return done independently, with the plain DLT and numpy's least squares, to 1e-9."""
     d = default_data
     world, uv, size = d.calibration.world, d.calibration.left, d.scenario.image_size
-    cam = fit_paper_camera(world, uv, image_size=size, orders=orders, options=PaperOptions(dlt=dlt))
+    cam = fit_paper_camera(world, uv, image_size=size, orders=orders, options=PaperOptions(formulation=formulation))
     central = central_points(uv, 21, np.array(size) / 2.0, world)
     assert np.array_equal(cam.central, central)
-    dlt_fit = fit_dlt if dlt == "normalized" else _m34_by_elimination
-    M0 = dlt_fit(world[central], uv[central], formulation=dlt)  # step 1
+    dlt_fit = fit_dlt if formulation == "normalized" else _m34_by_elimination
+    M0 = dlt_fit(world[central], uv[central], formulation=formulation)  # step 1
     error = project(M0, world) - uv  # eq. (6)
     sc = Scaling.make("image", size, uv)
     coefs = [np.linalg.lstsq(design_matrix(uv, p, "tensor", sc), error[:, k], rcond=None)[0]
              for k, p in enumerate(orders)]  # eq. (7)
     corrected = uv + np.column_stack([design_matrix(uv, p, "tensor", sc) @ c for p, c in zip(orders, coefs)])
-    M = dlt_fit(world, corrected, formulation=dlt)  # eq. (8)
+    M = dlt_fit(world, corrected, formulation=formulation)  # eq. (8)
     for got, want in ((cam.M_initial, M0), (cam.M, M)):
         assert np.abs(normalize_projection(got) - normalize_projection(want)).max() / np.abs(want).max() < 1e-9
     for got, want in zip((cam.error_model.du.coef, cam.error_model.dv.coef), coefs):

@@ -99,7 +99,7 @@ def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_the_method
     base = Scenario(n_test=0, seed=3)
     row = fig4_readings([0.5], base=base, seeds=[3]).loc[0.5]
     data = generate(scenario_with(base, "lens", 0.5))
-    table = evaluate_methods(data, {"A": ("linear", {"dlt": "m34"}),
-                                    "B": ("linear", {"dlt": "m34", "n_central": 21})}).set_index("method")
+    table = evaluate_methods(data, {"A": ("linear", {"formulation": "m34"}),
+                                    "B": ("linear", {"formulation": "m34", "n_central": 21})}).set_index("method")
     assert row["A: mean 3-D distance, m34 DLT (mm)"] == pytest.approx(table.loc["A", "mean_dist"], rel=1e-12)
     assert row["B: signed mean, central DLT (mm)"] == pytest.approx(table.loc["B", ["mean_X", "mean_Y", "mean_Z"]].mean(), rel=1e-9)

@@ -90,8 +90,8 @@ def test_the_linear_model_on_the_central_points_is_the_dlt_of_those_points(defau
     from stereocal.linear import fit_dlt, normalize_projection
 
     cal = default_data.calibration
-    model = fit_method("linear", cal, image_size=SIZE, dlt="m34", n_central=21)
-    everything = fit_method("linear", cal, image_size=SIZE, dlt="m34")
+    model = fit_method("linear", cal, image_size=SIZE, formulation="m34", n_central=21)
+    everything = fit_method("linear", cal, image_size=SIZE, formulation="m34")
     for cam, uv, full in zip(model.cameras, (cal.left, cal.right), everything.cameras):
         idx = central_points(uv, 21, np.array(SIZE) / 2.0, cal.world)
         assert 21 <= len(idx) < len(cal)

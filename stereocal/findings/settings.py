@@ -21,8 +21,8 @@ N_SEEDS = 30
 #: DLT), ``linear_m34`` the paper's (eq. 5, m34 = 1), the linear model of its Fig. 4.
 METHODS = {
     "linear": ("linear", {}),
-    "linear_m34": ("linear", {"dlt": "m34"}),
-    "linear_central": ("linear", {"dlt": "m34", "n_central": 21}),
+    "linear_m34": ("linear", {"formulation": "m34"}),
+    "linear_central": ("linear", {"formulation": "m34", "n_central": 21}),
     "paper": ("paper", {}),
     "paper_printed": ("paper", {"orders": (3, 2, 3, 3)}),
     "paper_iterated": ("paper", {"iterations": 20}),

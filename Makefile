@@ -24,7 +24,7 @@ export OPENBLAS_CORETYPE := Haswell
 export NPY_DISABLE_CPU_FEATURES := X86_V4 AVX512_ICL AVX512_SPR
 endif
 
-.PHONY: reproduce test env bench lab corners clean html findings
+.PHONY: reproduce test env bench lab corners clean html findings mutation
 
 $(STAMP): environment.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -70,3 +70,10 @@ lab: $(STAMP)
 
 clean:
 	rm -rf $(VENV)
+
+# Mutation testing of the four core modules (linear, polynomial, correction, triangulation) by
+# mutmut, configured in pyproject.toml; not part of `make test`. About half an hour on two cores.
+mutation: $(STAMP)
+	rm -rf mutants
+	$(BIN)/mutmut run --max-children 2 > /dev/null || true
+	$(BIN)/python tools/mutation_report.py $(BIN)/mutmut

@@ -157,10 +157,10 @@ def _ray_ratio(Ms, X):
 def test_the_single_ray_guard_refuses_just_below_its_threshold_and_accepts_just_above():
     """Mistake caught: MIN_RAY_CONDITIONING 1e-12 -> 1e-30. Two rays meeting at a narrow angle: the
     ratio det(N3) / (tr(N3) / 3)^3 grows as the baseline squared, so baselines scaled to put it at
-    0.3 and 3 times the threshold (checked with numpy's determinant) lie on its two sides."""
+    0.8 and 1.25 times the threshold (checked with numpy's determinant) lie on its two sides."""
     X = np.array([10.0, 5.0, 0.0])
     r0, _ = _ray_ratio(_two_cameras(1.0), X)
-    for target, ok in ((3.0, True), (0.3, False)):
+    for target, ok in ((1.25, True), (0.8, False)):
         b = np.sqrt(target * MIN_RAY_CONDITIONING / r0)
         Ms = _two_cameras(b)
         ratio, terms = _ray_ratio(Ms, X)
@@ -321,3 +321,252 @@ def test_a_saved_camera_at_the_bounds_reads_back(saved_camera, path, value):
         assert back.central.tolist() == value
     else:
         assert (back.hull is None) if value is None else back.hull.tolist() == value
+
+
+# --- eqs. (6)-(7) for one camera: values, corrections, derivatives and the inverse, by hand --------
+
+def _hand_du(s, t):
+    """d/ds and d/dt of :func:`_by_hand`, differentiated term by term."""
+    return (2.0 + 0.5 * s + 4.0 * t + 1.5 * s * t - 2.5 * t * t + 0.25 * s * t * t,
+            -3.0 + 4.0 * s - 3.0 * t + 0.75 * s * s - 5.0 * s * t + 0.25 * s * s * t)
+
+
+def _hand_v(s, t):
+    """An order-1 tensor polynomial for delta_v: 1 - s + 2 t + 0.5 s t, and its derivatives."""
+    return 1.0 - s + 2.0 * t + 0.5 * s * t, -1.0 + 0.5 * t, 2.0 + 0.5 * s
+
+
+def _hand_model(scale_u=1.0, scale_v=None):
+    """The error model (delta_u, delta_v) = (_by_hand, _hand_v) times small factors (so that the
+    correction stays invertible over the image), built from coefficients, not fitted."""
+    from stereocal.polynomial import ErrorModel, monomial_exponents
+
+    su = Scaling.make("image", SIZE)
+    sv = su if scale_v is None else scale_v
+    cu = np.array([HAND[tuple(e)] for e in monomial_exponents(2)]) * scale_u
+    hv = {(0, 0): 1.0, (1, 0): -1.0, (0, 1): 2.0, (1, 1): 0.5}
+    cv = np.array([hv[tuple(e)] for e in monomial_exponents(1)])
+    return ErrorModel(AxisPolynomial(2, "tensor", cu, su, np.nan), AxisPolynomial(1, "tensor", cv, sv, np.nan)), su, sv
+
+
+@pytest.mark.parametrize("same_scaling", [True, False])
+def test_the_error_model_corrects_and_differentiates_as_written_by_hand(same_scaling):
+    """delta, the correction u + delta (eq. 6) and its Jacobian I + d delta / du, against the hand-written
+    polynomials and their hand derivatives (chain rule through the scaling: d s / du = 1 / su); both the
+    shared-scaling path (one table of powers) and the per-polynomial one."""
+    other = Scaling(100.0, 50.0, 900.0, 700.0)
+    model, su, sv = _hand_model(1.0, None if same_scaling else other)
+    uv = np.random.default_rng(4).uniform([0, 0], SIZE, size=(30, 2))
+    s, t = su.apply(uv).T
+    s2, t2 = sv.apply(uv).T
+    du = _by_hand(s, t)
+    dv, dv_s, dv_t = _hand_v(s2, t2)
+    assert np.allclose(model(uv), np.column_stack([du, dv]), rtol=1e-12, atol=1e-9)
+    assert np.allclose(model.correct(uv), uv + np.column_stack([du, dv]), rtol=1e-12, atol=1e-9)
+    du_s, du_t = _hand_du(s, t)
+    J = model.jacobian(uv)
+    expected = np.stack([np.column_stack([1 + du_s / su.su, du_t / su.sv]),
+                         np.column_stack([dv_s / sv.su, 1 + dv_t / sv.sv])], axis=1)
+    assert np.allclose(J, expected, rtol=1e-12, atol=1e-12)
+    assert np.allclose(model.du.gradient(uv), np.column_stack([du_s / su.su, du_t / su.sv]), rtol=1e-12, atol=1e-12)
+
+
+def test_the_inverse_of_the_correction_returns_the_observed_pixels():
+    """invert(correct(u)) = u to its tolerance for pixels over the image; a point where the correction
+    folds the image (its Jacobian's determinant <= 0) is NaN and not converged; one Newton step is not
+    enough for a strong correction; a looser tolerance stops earlier."""
+    model, su, _ = _hand_model(30.0)  # delta_u of tens of pixels: Newton needs several steps
+    rng = np.random.default_rng(5)
+    u0 = rng.uniform([0, 0], SIZE, size=(200, 2))
+    ideal = model.correct(u0)
+    back, ok = model.invert(ideal)
+    assert ok.all() and np.abs(back - u0).max() < 1e-8
+    assert np.abs(model.correct(back) - ideal).max() <= 1e-10 + 8 * np.finfo(float).eps * np.abs(ideal).max()
+    one, ok1 = model.invert(ideal, max_iterations=1)
+    assert not ok1.all() and np.isnan(one[~ok1]).all()
+    loose, okl = model.invert(ideal, tolerance=1.0)
+    assert okl.all() and np.abs(model.correct(loose) - ideal).max() <= 1.0
+    strong, _, _ = _hand_model(3000.0)  # folds the image somewhere
+    J = strong.jacobian(u0)
+    folded = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0] <= 0
+    assert folded.any()
+    target = strong.correct(u0[folded])
+    got, okf = strong.invert(target)
+    assert np.isnan(got[~okf]).all()
+    Jg = strong.jacobian(got[okf])
+    assert (Jg[:, 0, 0] * Jg[:, 1, 1] - Jg[:, 0, 1] * Jg[:, 1, 0] > 0).all()  # never the folded pre-image
+    assert np.abs(strong.correct(got[okf]) - target[okf]).max() < 1e-6
+    assert (np.linalg.norm(got[okf] - u0[folded][okf], axis=1) > 1.0).all()
+
+
+AXIS_BAD = [
+    (("order",), 13, "order"), (("basis",), "spline", "basis"), (("coef",), [1.0] * 5, "coef: expected a list of 9"),
+    (("coef",), [1.0] * 8 + [np.inf], "coef: expected 9 finite coefficients"), (("scaling", "su"), 0.0, "scaling"),
+    (("scaling", "cu"), np.nan, "scaling"), (("scaling",), KeyError, "scaling"),
+]
+
+
+@pytest.mark.parametrize("path, value, fragment", AXIS_BAD, ids=lambda x: str(x)[:20])
+def test_a_malformed_saved_polynomial_is_refused_naming_its_field(path, value, fragment):
+    from stereocal.errors import InputError
+
+    model, _, _ = _hand_model()
+    saved = model.dv.to_dict() if path[0] != "order" else model.du.to_dict()
+    saved = _edit(_edit(saved, ("order",), 2), ("coef",), [1.0] * 9) if path[0] != "order" else saved
+    with pytest.raises((InputError, KeyError)) as err:
+        AxisPolynomial.from_dict(_edit(saved, path, value))
+    assert fragment in str(err.value)
+
+
+def test_a_saved_polynomial_keeps_its_condition_and_reads_a_missing_one_as_nan():
+    model, _, _ = _hand_model()
+    saved = model.du.to_dict()
+    saved["condition"] = 12.5
+    assert AxisPolynomial.from_dict(saved).condition == 12.5
+    del saved["condition"]
+    assert np.isnan(AxisPolynomial.from_dict(saved).condition)
+    assert saved["exponents"] == [[0, 0], [1, 0], [0, 1], [2, 0], [1, 1], [0, 2], [2, 1], [1, 2], [2, 2]]
+
+
+def test_the_design_condition_is_that_of_the_hand_built_design():
+    """design_condition against numpy's condition number of the columns written out."""
+    from stereocal.polynomial import design_condition
+
+    uv = np.random.default_rng(6).uniform([0, 0], SIZE, size=(40, 2))
+    sc = Scaling.make("image", SIZE)
+    s, t = sc.apply(uv).T
+    cols = np.column_stack([np.ones_like(s), s, t, s * t])
+    assert abs(design_condition(uv, 1, "tensor", sc) / np.linalg.cond(cols) - 1) < 1e-12
+    total = np.column_stack([np.ones_like(s), s, t, s * s, s * t, t * t])
+    assert abs(design_condition(uv, 2, "total", sc) / np.linalg.cond(total) - 1) < 1e-12
+
+
+# --- eq. (9) on many points, some unseen, against the SVD of each point's stacked system ----------
+
+def test_triangulation_of_many_points_with_missing_views_is_each_points_svd():
+    """9,000 points (more than one chunk of the solver), three cameras, pixel noise from 0 to 100 px (so
+    the iteration stops at different steps for different points) and a third of the points unseen by
+    the third camera (NaN pixels): every point is the smallest right singular vector of its own stacked
+    system of eq. (9), the rows of the cameras that see it, with M scaled to |m3| = 1."""
+    from helpers import random_camera, world_cloud
+
+    rng = np.random.default_rng(8)
+    cams = [random_camera(rng, distortion_scale=0) for _ in range(3)]
+    n = 9000
+    world = world_cloud(rng, cams[0], n)
+    noise = rng.uniform(0, 100, n)[:, None]
+    pixels = [c.project(world) + noise * rng.normal(size=(n, 2)) for c in cams]
+    unseen = rng.random(n) < 1 / 3
+    pixels[2][unseen] = np.nan
+    X = triangulate([c.M for c in cams], pixels)
+    Ms = [normalize_projection(c.M) for c in cams]
+    ref = np.empty((n, 3))
+    for i in range(n):
+        rows = []
+        for M, uv in zip(Ms, pixels):
+            if np.isfinite(uv[i]).all():
+                rows += [uv[i, 0] * M[2] - M[0], uv[i, 1] * M[2] - M[1]]
+        v = np.linalg.svd(np.array(rows))[2][-1]
+        ref[i] = v[:3] / v[3]
+    assert np.abs(X - ref).max() <= 1e-9 * np.abs(ref).max()  # the SVD's own round-off at this conditioning
+
+
+# --- the calibrated region against OpenCV's signed distance to the hull ---------------------------
+
+@pytest.mark.parametrize("margin", [0.0, 2.0, 25.0])
+def test_outside_agrees_with_opencvs_distance_to_the_hull(scene, margin):
+    """cv2.pointPolygonTest gives each pixel's signed distance to the hull polygon (positive inside):
+    a pixel is outside exactly when that distance is below -margin (pixels within 1e-6 px of the
+    boundary are left out: either answer is right there)."""
+    import cv2
+
+    d, world, uv = scene
+    cam = fit_paper_camera(world, uv, image_size=SIZE, orders=(2, 2))
+    pix = np.random.default_rng(9).uniform([-200, -200], [SIZE[0] + 200, SIZE[1] + 200], size=(4000, 2))
+    contour = cam.hull.astype(np.float64).reshape(-1, 1, 2).astype(np.float32)
+    dist = np.array([cv2.pointPolygonTest(contour, (float(x), float(y)), True) for x, y in pix])
+    clear = np.abs(dist + margin) > 1e-3  # float32 contour: its vertices are rounded to about 1e-4 px
+    got = cam.outside(pix, margin=margin)
+    assert np.array_equal(got[clear], (dist < -margin)[clear])
+    assert 0.2 < got.mean() < 0.8  # both answers are exercised
+
+
+# --- step 1's outlier test, called directly -------------------------------------------------------
+
+def test_a_gross_error_in_one_central_point_is_found_and_a_clean_set_passes(scene):
+    """Moving one central pixel by 500 px makes the linear fit of the others at least three times
+    better than the fit with it (median residual of the others): that point is named, with the two
+    medians; on the clean points no point is named; below 12 central points the test says nothing."""
+    from stereocal.correction import CENTRAL_OUTLIER_FACTOR, central_outlier
+
+    d, world, uv = scene
+    cam = fit_paper_camera(world, uv, image_size=SIZE, orders=(2, 2))
+    central = cam.central
+    assert central_outlier(world, uv, central) is None
+    bad = uv.copy()
+    k = 5
+    bad[central[k], 0] += 500.0
+    found = central_outlier(world, bad, central)
+    assert found is not None and found[0] == k
+    assert found[1] >= CENTRAL_OUTLIER_FACTOR * found[2] and found[2] < 1.0  # the others fit to noise
+    assert central_outlier(world, bad, central[:11]) is None
+    # a looser factor names the same point, a stricter one than the gain names none
+    assert central_outlier(world, bad, central, factor=1.5)[0] == k
+    assert central_outlier(world, bad, central, factor=1.01 * found[1] / found[2]) is None
+
+
+# --- the linear diagnostics -----------------------------------------------------------------------
+
+def test_dlt_condition_numbers_are_those_of_the_systems_written_out(scene):
+    """The m34 system's condition number is numpy's of the 11 columns of eq. (5); the normalised one is
+    sigma_1 / sigma_11 of Hartley's normalised 12-column system (its smallest singular value, the
+    solution's, left out), both built here from the equations."""
+    from stereocal.linear import dlt_condition_numbers
+
+    _, world, uv = scene
+    W, U = world[::13], uv[::13]  # spread over the three faces
+    got = dlt_condition_numbers(W, U)
+
+    def rows(W, U):
+        A = []
+        for (X, Y, Z), (u, v) in zip(W, U):
+            A.append([X, Y, Z, 1, 0, 0, 0, 0, -u * X, -u * Y, -u * Z, -u])
+            A.append([0, 0, 0, 0, X, Y, Z, 1, -v * X, -v * Y, -v * Z, -v])
+        return np.array(A)
+
+    assert abs(got["m34"] / np.linalg.cond(rows(W, U)[:, :11]) - 1) < 1e-9
+    Wn = (W - W.mean(0)) * np.sqrt(3) / np.linalg.norm(W - W.mean(0), axis=1).mean()
+    Un = (U - U.mean(0)) * np.sqrt(2) / np.linalg.norm(U - U.mean(0), axis=1).mean()
+    s = np.linalg.svd(rows(Wn, Un), compute_uv=False)
+    assert abs(got["normalized"] / (s[0] / s[-2]) - 1) < 1e-9
+    assert set(got) == {"m34", "normalized"}
+
+
+def test_the_skew_angle_is_that_of_the_axes():
+    """K = [[a, -a cot(theta), u0], [0, b / sin(theta), v0], [0, 0, 1]] (H&Z eq. 6.10) has its axes at
+    theta: the skew angle is theta - 90 degrees, signed (atan(-cot theta))."""
+    from stereocal.linear import skew_angle_deg
+
+    for theta in (90.0, 89.0, 91.5, 60.0):
+        a, b, t = 2000.0, 1900.0, np.radians(theta)
+        K = np.array([[a, -a / np.tan(t), 1500.0], [0, b / np.sin(t), 1000.0], [0, 0, 1.0]])
+        assert abs(skew_angle_deg(K) - (theta - 90.0)) < 1e-9
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("basis", "spline", "basis: expected one of ('tensor', 'total'), got 'spline'"),
+    ("scaling", "log", "scaling: expected one of ('image', 'bbox', 'raw'), got 'log'"),
+    ("formulation", "paper", "formulation: expected one of ('normalized', 'm34'), got 'paper'"),
+    ("n_central", 5, "n_central: the linear fit needs an integer of at least 6 points"),
+    ("n_central", 6.5, "n_central: the linear fit needs an integer of at least 6 points"),
+    ("n_central", True, "n_central: the linear fit needs an integer of at least 6 points"),
+    ("iterations", 0, "iterations: must be an integer >= 1, got 0"),
+    ("iterations", True, "iterations: must be an integer >= 1, got True"),
+])
+def test_paper_options_refuse_a_bad_choice_by_name(field, value, message):
+    from stereocal.errors import InputError
+
+    with pytest.raises(InputError) as err:
+        PaperOptions(**{field: value})
+    assert str(err.value).startswith(message)
+    PaperOptions(n_central=6), PaperOptions(n_central=None), PaperOptions(iterations=1)  # the bounds are allowed

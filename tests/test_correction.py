@@ -3,7 +3,7 @@ import pytest
 
 from stereocal.correction import (PaperCamera, PaperOptions, central_outlier, central_points, effective_n_central,
                                   fit_paper_camera)
-from stereocal.polynomial import (Scaling, design_condition, design_matrix, fit_axis_polynomial, monomial_exponents,
+from stereocal.polynomial import (Scaling, design_condition, fit_axis_polynomial, monomial_exponents,
                                   n_terms)
 from stereocal.errors import IllConditionedError, InputError
 from stereocal.linear import dlt_conditioning, dlt_design_matrix, fit_dlt, hartley_transforms, normalize_projection
@@ -26,10 +26,13 @@ def test_polynomial_fit_recovers_known_coefficients():
     rng = np.random.default_rng(0)
     uv = rng.uniform([0, 0], [3000, 2000], size=(200, 2))
     sc = Scaling.make("image", (3000, 2000))
-    true = rng.normal(size=n_terms(3))
-    target = design_matrix(uv, 3, "tensor", sc) @ true
+    # the target from NumPy's own 2-D polynomial: C[i, k] multiplies s^i t^k, with s, t the pixels
+    # mapped to [-1, 1] by the image's centre and half-size, written out here
+    C = rng.normal(size=(4, 4))
+    target = np.polynomial.polynomial.polyval2d((uv[:, 0] - 1500) / 1500, (uv[:, 1] - 1000) / 1000, C)
     fit = fit_axis_polynomial(uv, target, 3, scaling=sc)
-    assert np.allclose(fit.coef, true, atol=1e-10)
+    # coefficients of order one, a design of condition < 1e3: errors of about 1e3 x eps, 1e-10 is safe
+    assert np.allclose(fit.coef, [C[i, k] for i, k in fit.exponents], rtol=0, atol=1e-10)
     assert fit.condition < 1e3
 
 
@@ -152,16 +155,28 @@ def test_bad_arguments(default_data):
 def test_central_points_on_a_dense_grid_cover_the_same_patch():
     """On a dense grid (2.5 mm instead of 12.5 mm) the 21 nearest points are one face's tiny patch;
     the central set grows until the DLT is well-posed at the scale of the whole rig."""
+    def block_rms(data):
+        cal, centre = data.calibration, np.array(data.scenario.image_size) / 2
+        out = []
+        for uv in (cal.left, cal.right):
+            idx = central_points(uv, 21, centre, cal.world)
+            M = fit_dlt(cal.world[idx], uv[idx], formulation="m34")
+            out.append((len(idx), np.sqrt(((project(M, cal.world) - uv) ** 2).sum(1).mean())))
+        return out
+
     d = generate(Scenario(spacing=2.5, n_test=0))
     cal, centre = d.calibration, np.array(d.scenario.image_size) / 2
     assert len(cal) > 15000
     for uv in (cal.left, cal.right):
         idx = central_points(uv, 21, centre, cal.world)
-        assert 21 < len(idx) < len(cal) // 10
         assert dlt_conditioning(cal.world[idx], uv[idx], normalize_like=hartley_transforms(cal.world, uv)) >= 1e-3
-        M = fit_dlt(cal.world[idx], uv[idx], formulation="m34")
-        # the central fit predicts the whole block about as well as on the sparse grid (a few tens of px)
-        assert np.sqrt(((project(M, cal.world) - uv) ** 2).sum(1).mean()) < 100
+    # the central fit predicts the whole block about as well as the sparse grid's 21 to 30 points
+    # do (measured: dense 33 and 38 px, sparse 40 and 60 px; the lens bias, not the noise, sets
+    # both); the 21 nearest points alone lie on one face (a 15 x 10 mm patch) and fit no camera
+    sparse = block_rms(generate(Scenario(n_test=0)))
+    for (n, rms), (_, rms_sparse) in zip(block_rms(d), sparse):
+        assert 21 < n < len(cal) // 10
+        assert rms < 1.25 * rms_sparse
 
 
 def test_central_points_of_repeated_measurements_span_many_targets():
@@ -213,15 +228,18 @@ def test_paper_camera_equals_the_steps_done_one_by_one(default_data, formulation
     dlt_fit = fit_dlt if formulation == "normalized" else _m34_by_elimination
     M0 = dlt_fit(world[central], uv[central], formulation=formulation)  # step 1
     error = project(M0, world) - uv  # eq. (6)
-    sc = Scaling.make("image", size, uv)
-    coefs = [np.linalg.lstsq(design_matrix(uv, p, "tensor", sc), error[:, k], rcond=None)[0]
-             for k, p in enumerate(orders)]  # eq. (7)
-    corrected = uv + np.column_stack([design_matrix(uv, p, "tensor", sc) @ c for p, c in zip(orders, coefs)])
+    # eq. (7) with NumPy's tensor Vandermonde matrix in (u, v) mapped to [-1, 1] by the image
+    st = (uv - np.array(size) / 2.0) / (np.array(size) / 2.0)
+    designs = [np.polynomial.polynomial.polyvander2d(st[:, 0], st[:, 1], [p, p]) for p in orders]
+    grids = [np.linalg.lstsq(V, error[:, k], rcond=None)[0] for k, V in enumerate(designs)]
+    corrected = uv + np.column_stack([V @ g for V, g in zip(designs, grids)])
+    coefs = [g.reshape(p + 1, p + 1) for g, p in zip(grids, orders)]  # [i, k] multiplies s^i t^k
     M = dlt_fit(world, corrected, formulation=formulation)  # eq. (8)
     for got, want in ((cam.M_initial, M0), (cam.M, M)):
         assert np.abs(normalize_projection(got) - normalize_projection(want)).max() / np.abs(want).max() < 1e-9
-    for got, want in zip((cam.error_model.du.coef, cam.error_model.dv.coef), coefs):
-        assert np.abs(got - want).max() <= 1e-9 * np.abs(want).max()
+    for poly, grid in zip((cam.error_model.du, cam.error_model.dv), coefs):
+        want = np.array([grid[i, k] for i, k in poly.exponents])
+        assert np.abs(poly.coef - want).max() <= 1e-9 * np.abs(want).max()
 
 
 def _m34_by_elimination(world, image, formulation="m34"):

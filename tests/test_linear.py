@@ -65,8 +65,13 @@ def test_decompositions_agree_with_truth_and_opencv(cam):
 def test_closed_form_and_rq_agree_on_fitted_matrix(default_data):
     M = fit_dlt(default_data.calibration.world, default_data.calibration.left)
     a, b = decompose_projection(M, method="closed_form"), decompose_projection(M, method="rq")
-    # A fitted M has a small skew, which only RQ represents; both agree to that order.
-    assert abs(a.fx - b.fx) / b.fx < 1e-3 and abs(a.cx - b.cx) < 5
+    # A fitted M has a small skew s, which only RQ represents. With K = [[fx, s, cx], [0, fy, cy],
+    # [0, 0, 1]], m1 x m3 has norm rho^-2 sqrt(fx^2 + s^2) and m1.m3 = rho^-2 cx: the closed form's
+    # alpha_x is hypot(fx, s) and its principal point and alpha_y are RQ's, to round-off.
+    assert abs(b.K[0, 1]) > 1e-3 * b.fx  # a skew large enough to tell hypot(fx, s) from fx
+    assert abs(a.fx - np.hypot(b.fx, b.K[0, 1])) < 1e-12 * b.fx
+    for got, want in ((a.fy, b.fy), (a.cx, b.cx), (a.cy, b.cy)):
+        assert abs(got - want) < 1e-12 * b.fx
     assert np.allclose(b.R @ b.R.T, np.eye(3), atol=1e-12)
 
 

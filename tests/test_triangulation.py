@@ -96,11 +96,21 @@ def test_three_cameras_with_missing_views_use_the_cameras_that_see():
     pixels[2][:10] = np.nan  # camera 3 does not see the first ten points
     pixels[1][10:13] = np.nan  # camera 2 not the next three
     pixels[0][13], pixels[1][13] = np.nan, np.nan  # point 13: one camera only
-    X = triangulate([c.M for c in cams], pixels)
+    Ms = [c.M for c in cams]
+    X = triangulate(Ms, pixels)
     pair = triangulate([cams[0].M, cams[1].M], [pixels[0][:10], pixels[1][:10]])
     assert np.allclose(X[:10], pair, rtol=0, atol=1e-12)
     assert np.isnan(X[13]).all() and np.isfinite(np.delete(X, 13, axis=0)).all()
-    assert np.abs(np.delete(X - world, 13, axis=0)).max() < 5.0
+    # each point against the SVD of eq. (9)'s rows of the cameras that see it, written per point;
+    # relative to the cloud's scale, the round-off of a 4x4 (or 6x4) system of condition ~1e4
+    A = stacked_system(Ms, [np.nan_to_num(p) for p in pixels])  # (n, 6, 4)
+    seen = np.repeat(np.column_stack([np.isfinite(p[:, 0]) for p in pixels]), 2, axis=1)
+    for i in np.delete(np.arange(30), 13):
+        h = np.linalg.svd(A[i][seen[i]])[2][-1]
+        assert np.abs(X[i] - h[:3] / h[3]).max() < 1e-9 * np.abs(world).max()
+    # using the third camera where it sees matters: dropping it moves those points by far more
+    two = triangulate(Ms[:2], [p[14:] for p in pixels[:2]])
+    assert np.abs(two - X[14:]).max() > 1e3 * 1e-9 * np.abs(world).max()
 
 
 def test_mismatched_inputs_are_refused(default_data):

@@ -284,12 +284,17 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
       too small to fix a camera for the whole rig, however well spread they are
       at their own scale.
 
-    The result is the smallest count that passes both, found by doubling the
-    count until it passes and then searching between the last failing and the
-    first passing count: one by one over a short range (the conditioning is not
-    monotone in the count), by bisection over a long one, so that a dense set
-    needs a few dozen DLT conditionings, not one per added point. The number
-    actually used is the length of the result (every point if no count passes).
+    The count is found by doubling it until it passes (or reaches every point)
+    and then searching between the last failing count and that one: one by one
+    over a range of up to 32 counts, so that the result is the smallest count
+    that passes there (the conditioning is not monotone in the count); by
+    bisection down to such a range over a longer one, so that a dense set needs
+    a few dozen DLT conditionings, not one per added point. Bisection finds a
+    count that passes, the one below it failing, which need not be the smallest
+    that passes (``stereocal.reference.central_points`` tries every count; the
+    two agree at the image centres of the study's data sets). The number
+    actually used is the length of the result (every point if no count tried
+    passes).
     """
     return _central_search(image, n, center, world, min_conditioning=min_conditioning,
                            min_rig_conditioning=min_rig_conditioning)[0]
@@ -316,16 +321,19 @@ def _central_search(image, n, center, world, transforms=None, *, min_conditionin
         return bool(ratio_own[0] >= min_conditioning and ratio_rig[0] >= min_rig_conditioning)
 
     lo, hi = n, n  # lo fails (or is the start), hi is the candidate
-    while not well_posed(hi):
-        if hi == len(order):
-            return np.sort(order), None
+    passed = well_posed(hi)
+    while not passed and hi < len(order):
         lo, hi = hi, min(2 * hi, len(order))
-    while hi - lo > _LINEAR_SEARCH and hi > n:
+        passed = well_posed(hi)
+    if not passed and hi - lo > _LINEAR_SEARCH:
+        return np.sort(order), None  # no count tried passes, too many between to try each
+    while passed and hi - lo > _LINEAR_SEARCH and hi > n:
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if well_posed(mid) else (mid, hi)
     # The conditioning is not monotone in the count: over a short range, take
-    # the smallest count that passes, not just some boundary.
-    k = next((k for k in range(lo + 1, hi) if well_posed(k)), hi)
+    # the smallest count that passes, not just some boundary (also below a
+    # doubling to every point that failed).
+    k = next((k for k in range(lo + 1, hi) if well_posed(k)), hi if passed else len(order))
     return np.sort(order[:k]), (tested[k] if k < len(order) else None)
 
 

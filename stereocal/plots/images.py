@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib import patheffects
 
 from ..camera import distort_pixels
 from .style import METHOD_COLORS, METHOD_LABELS
@@ -36,8 +37,13 @@ def _grid(image_size, n=25):
     return np.column_stack([u.ravel(), v.ravel()]), u.shape
 
 
-def plot_distortion_field(camera, *, ax=None, title=None, n=15):
-    """Displacement from ideal to observed pixels over the whole image: arrows on a heat map."""
+def plot_distortion_field(camera, *, ax=None, title=None, n=15, calibration=None):
+    """Displacement from ideal to observed pixels over the whole image: arrows on a heat map.
+
+    ``calibration`` (observed pixels of the calibration points, ``(N, 2)``), if given, draws the
+    region they cover (their convex hull) and names the largest displacement inside it: beyond
+    the outline no calibration point tells a method what the lens does.
+    """
     ax = ax or plt.subplots(figsize=(7, 5))[1]
     ideal, shape = _grid(camera.image_size, n)
     observed = distort_pixels(ideal, camera.K, camera.distortion)
@@ -47,14 +53,27 @@ def plot_distortion_field(camera, *, ax=None, title=None, n=15):
     im = ax.imshow(mag, extent=(0, w, h, 0), cmap="viridis", origin="upper")
     ax.quiver(ideal[:, 0], ideal[:, 1], disp[:, 0], disp[:, 1], color="w", angles="xy",
               scale_units="xy", scale=1.0, width=0.003)
+    if calibration is not None:
+        from scipy.spatial import ConvexHull
+
+        cal = np.asarray(calibration, dtype=float)
+        corners = ConvexHull(cal).vertices
+        hull = cal[np.append(corners, corners[0])]
+        inside = float(np.linalg.norm(cal - camera.undistort(cal), axis=1).max())
+        ax.plot(hull[:, 0], hull[:, 1], color="#F0E442", lw=1.6,  # yellow with a dark rim: visible on every colour
+                path_effects=[patheffects.withStroke(linewidth=3.4, foreground="k")],
+                label=f"calibration points' region\n(largest displacement at a point: {inside:.0f} px)")
     ax.plot(camera.intrinsics.cx, camera.intrinsics.cy, "r+", ms=12, label="principal point")
-    plt.colorbar(im, ax=ax, label="|displacement| (px)")
+    ax.figure.colorbar(im, ax=ax, fraction=0.046 * h / w, pad=0.03, label="|displacement| (px)")  # about as tall as the image
     ax.set_xlim(0, w)
     ax.set_ylim(h, 0)
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
     ax.set_title(title or "How far does the lens move each pixel? (arrows to scale)")
-    ax.legend(loc="lower right")
+    if calibration is None:
+        ax.legend(loc="lower right")
+    else:  # under the axes: inside, it would hide part of the outline
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8.5, frameon=False)
     return ax
 
 
@@ -157,39 +176,45 @@ def _thumbnail(image: np.ndarray, max_side: int = 480) -> np.ndarray:
                       interpolation=cv2.INTER_AREA)
 
 
-def plot_image_residuals(views, *, title: str, unit: str = "px", arrow_fraction: float = 0.06):
-    """Each camera's image with its points and each model's residual vectors.
+def plot_image_residuals(views, *, title: str, unit: str = "px", arrow_fraction: float = 0.1):
+    """Each camera's image with its points and each model's residual vectors, all on one scale.
 
     ``views`` is a list, one entry per camera, of ``(name, image, pixels,
     residuals)`` with ``residuals`` mapping a method to ``(N, 2)`` residuals at
     ``pixels`` and ``image`` a grey-level array or an image size ``(W, H)`` (no
-    picture). One row per camera, one column per method. Each panel draws its
-    arrows magnified by its own factor (in its title), chosen so that the 95th
-    percentile residual is about ``arrow_fraction`` of the image width.
+    picture). One row per camera, one column per method. Every panel magnifies its
+    arrows by the same factor (in the figure's title), chosen so that the largest
+    95th-percentile residual of any panel is about ``arrow_fraction`` of the widest
+    image, so that arrow lengths compare across panels; each panel has a key arrow of
+    a round length in ``unit``.
     """
     n_methods = len(views[0][3])
-    fig, axes = plt.subplots(len(views), n_methods, figsize=(4.6 * n_methods, 4.2 * len(views)), squeeze=False)
-    for row, (name, image, pixels, residuals) in zip(axes, views):
-        picture = len(np.shape(image)) == 2
-        w, h = image.shape[1::-1] if picture else image
+    sizes = [image.shape[1::-1] if len(np.shape(image)) == 2 else image for _, image, _, _ in views]
+    p95 = max(np.percentile(np.linalg.norm(r, axis=1), 95) for *_, residuals in views for r in residuals.values())
+    scale = _nice_scale(arrow_fraction * max(w for w, _ in sizes) / max(p95, 1e-12))
+    key = _nice_scale(arrow_fraction * max(w for w, _ in sizes) / scale)  # a round residual, as long as the largest
+    fig, axes = plt.subplots(len(views), n_methods, figsize=(4.6 * n_methods, 4.2 * len(views) + 0.3), squeeze=False)
+    for row, (name, image, pixels, residuals), (w, h) in zip(axes, views, sizes):
         for ax, (label, r) in zip(row, residuals.items()):
-            if picture:
+            if len(np.shape(image)) == 2:
                 ax.imshow(_thumbnail(image), cmap="gray", extent=(-0.5, w - 0.5, h - 0.5, -0.5), alpha=0.5)
             mag = np.linalg.norm(r, axis=1)
-            scale = _nice_scale(arrow_fraction * w / max(np.percentile(mag, 95), 1e-12))
             # thousands of arrows: rasterised, so that the SVG stays small
-            ax.scatter(pixels[:, 0], pixels[:, 1], s=4, c="#56B4E9", lw=0, rasterized=True)
-            ax.quiver(pixels[:, 0], pixels[:, 1], r[:, 0], r[:, 1], color=METHOD_COLORS.get(label, "#D55E00"),
-                      angles="xy", scale_units="xy", scale=1.0 / scale, width=0.004, rasterized=True)
+            ax.scatter(pixels[:, 0], pixels[:, 1], s=2, c="#333333", lw=0, rasterized=True)
+            q = ax.quiver(pixels[:, 0], pixels[:, 1], r[:, 0], r[:, 1], color=METHOD_COLORS.get(label, "#D55E00"),
+                          angles="xy", scale_units="xy", scale=1.0 / scale, width=0.004, rasterized=True)
+            ax.quiverkey(q, 0.92, 1.015, key, f"{key:g} {unit}", labelpos="W", coordinates="axes",
+                         fontproperties={"size": 8})
             rms = float(np.sqrt((mag**2).mean()))
-            ax.set_title(f"camera {name}, {METHOD_LABELS.get(label, label)}\nRMS {rms:.2f} {unit} "
-                         f"(arrows x{scale:g})", fontsize=9)
+            ax.set_title(f"camera {name}, {METHOD_LABELS.get(label, label)}\nRMS {rms:.2f} {unit}", fontsize=9,
+                         loc="left")
             ax.set_xlim(-0.5, w - 0.5)
             ax.set_ylim(h - 0.5, -0.5)
             ax.set_aspect("equal")
             ax.set_xlabel("u (px)")
             ax.set_ylabel("v (px)")
             ax.grid(False)
-    fig.suptitle(title)
+    fig.suptitle(f"{title}\nevery panel on one scale: arrows {scale:g} times the residual (key arrow at each "
+                 f"panel's top right)", fontsize=11)
     fig.tight_layout()
     return fig

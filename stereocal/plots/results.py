@@ -7,32 +7,65 @@ import matplotlib as mpl
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.lines import Line2D
+from matplotlib.patches import Rectangle
 
-from .style import METHOD_COLORS, METHOD_MARKERS, METHOD_LABELS
+from .style import METHOD_COLORS, METHOD_LABELS, METHOD_MARKERS
 
 __all__ = ["plot_order_heatmaps", "plot_signed_errors", "plot_interval_ranking", "plot_scan", "plot_fig4_readings", "plot_ratio_intervals", "plot_ratio_heatmap", "plot_cost"]
 
 
-def plot_order_heatmaps(table, *, value="rms_dist", title=None, unit="mm"):
-    """Error over the orders of each camera: left (P_L, Q_L) and right (P_R, Q_R),
-    each cell the best over the other camera's orders."""
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+#: Outline of a marked cell of :func:`plot_order_heatmaps`, in turn: the chosen orders' (solid,
+#: thick) and the others' (dashed, dotted, each drawn a little inside the cell).
+_MARK_STYLES = (("-", 3.0, 0.47), ("--", 1.8, 0.38), (":", 2.0, 0.30))
+
+
+def plot_order_heatmaps(table, *, value="rms_dist", title=None, label="held-out RMS 3-D error (mm)",
+                        chosen=None, marks=None):
+    """Error over the orders of each camera: left (P_L, Q_L) and right (P_R, Q_R), each cell
+    the best over the other camera's orders, on one colour scale with one colour bar.
+
+    ``label`` names the quantity in words (the colour bar); ``chosen`` is a pair ``(name,
+    (P_L, Q_L, P_R, Q_R))``, the selected orders, outlined solid in both panels; ``marks`` maps a
+    name to other orders the text discusses (dashed, then dotted outlines). The legend under
+    the panels names each outline. Returns the figure.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(9.6, 4.3), layout="constrained")
+    best = {side: table.groupby([f"P_{side}", f"Q_{side}"])[value].min().unstack() for side in ("L", "R")}
+    norm = mpl.colors.Normalize(min(np.nanmin(b.values) for b in best.values()),
+                                max(np.nanmax(b.values) for b in best.values()))
+    cmap = mpl.colormaps["viridis_r"]
+    outlines = ([chosen] if chosen else []) + list((marks or {}).items())
+    handles = []
     for ax, side, other in ((axes[0], "L", "R"), (axes[1], "R", "L")):
-        best = table.groupby([f"P_{side}", f"Q_{side}"])[value].min().unstack()
-        im = ax.imshow(best.values, cmap="viridis_r", origin="lower")
+        b = best[side]
+        im = ax.imshow(b.values, cmap=cmap, norm=norm, origin="lower")
         ax.grid(False)
-        lo, hi = np.nanmin(best.values), np.nanmax(best.values)
-        ax.set_xticks(range(best.shape[1]), best.columns)
-        ax.set_yticks(range(best.shape[0]), best.index)
-        ax.set_xlabel(f"Q_{side} (order of delta_v)")
-        ax.set_ylabel(f"P_{side} (order of delta_u)")
-        ax.set_title(f"{'left' if side == 'L' else 'right'} camera (best over {other} orders)")
-        for (i, j), val in np.ndenumerate(best.values):
-            light = (val - lo) < 0.5 * (hi - lo)  # viridis_r is light at the low end
+        ax.set_xticks(range(b.shape[1]), b.columns)
+        ax.set_yticks(range(b.shape[0]), b.index)
+        ax.set_xlabel(f"$Q_{side}$ (order of $\\delta_v$)")
+        ax.set_ylabel(f"$P_{side}$ (order of $\\delta_u$)")
+        ax.set_title(f"{'left' if side == 'L' else 'right'} camera (best over the {'right' if side == 'L' else 'left'} "
+                     "camera's orders)", fontsize=10)
+        for (i, j), val in np.ndenumerate(b.values):
+            r, g, bl, _ = cmap(norm(val))
+            light = 0.299 * r + 0.587 * g + 0.114 * bl > 0.5
             ax.text(j, i, f"{val:.3f}", ha="center", va="center", color="k" if light else "w", fontsize=9)
-        fig.colorbar(im, ax=ax, label=f"{value} ({unit})")
+        for (name, orders), (ls, lw, half) in zip(outlines, _MARK_STYLES):
+            P, Q = orders[:2] if side == "L" else orders[2:]
+            i, j = list(b.index).index(P), list(b.columns).index(Q)
+            for color, width in (("w", lw + 2.0), ("k", lw)):  # a white rim: visible on dark cells too
+                ax.add_patch(Rectangle((j - half, i - half), 2 * half, 2 * half, fill=False, ls=ls,
+                                                   lw=width, ec=color, zorder=3))
+            if side == "L":
+                handles.append(Line2D([], [], color="k", ls=ls, lw=lw,
+                                                label=f"{name}: left {orders[0]}/{orders[1]}, right "
+                                                      f"{orders[2]}/{orders[3]} (P/Q)"))
+    fig.colorbar(im, ax=axes, label=f"{label}\n(best over the other camera's orders)", shrink=0.9)
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 2), fontsize=8.5,
+                   frameon=False, handlelength=2.5)
     fig.suptitle(title or "Which orders reconstruct best?")
-    fig.tight_layout()
     return fig
 
 
@@ -192,20 +225,41 @@ def plot_fig4_readings(table, *, paper_mean: float, paper_range: tuple[float, fl
     return fig
 
 
-def plot_ratio_intervals(table, *, reference: str = "linear", title: str):
+#: Tick values offered to a log axis of ratios (:func:`plot_ratio_intervals`).
+_RATIO_TICKS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1, 2, 3, 5, 10, 20)
+
+
+def _ratio_ticks(ax) -> None:
+    """Plain-number ticks on a log axis of ratios: a few round values, no minor labels."""
+    lo, hi = ax.get_xlim()
+    ticks = [t for t in _RATIO_TICKS if lo <= t <= hi]
+    if len(ticks) > 4:  # a wide axis: the 1-2-5 values only
+        ticks = [t for t in ticks if f"{t:g}".lstrip("0.")[0] in "125"]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_formatter(mpl.ticker.NullFormatter())
+
+
+def plot_ratio_intervals(table, *, reference: str = "linear", title: str, units: dict | None = None):
     """Held-out RMS of each method relative to ``reference``: one small panel per data set, the
-    methods named on its axis, each with its 95 % paired-bootstrap interval (thick) and, where the
-    folds were drawn several times, the ratio's range over the draws (thin).
+    methods named on its axis, each with its 95 % paired-bootstrap interval (thick horizontal bar)
+    and, where the folds were drawn several times, the ratio's range over the draws (thin), against
+    a dashed reference line at ratio 1 (the reference method itself).
 
     ``table`` has columns ``data set, method, rms / <reference>, 95% low, 95% high`` and
-    optionally ``draw low, draw high`` (:func:`stereocal.findings.held_out_table`,
-    :func:`stereocal.real.ratio_table`). Returns the figure.
+    optionally ``rms`` and ``draw low, draw high`` (:func:`stereocal.findings.held_out_table`,
+    :func:`stereocal.real.ratio_table`). With ``units`` (data set -> unit of its error, e.g.
+    ``"mm"`` for a 3-D error, ``"px"`` for a reprojection error) and an ``rms`` column, each panel's
+    title names its error and gives the reference's own RMS, the denominator of its ratios.
+    Returns the figure.
     """
     col = f"rms / {reference}"
+    name = METHOD_LABELS.get(reference, reference)
     sets = list(dict.fromkeys(table["data set"]))
+    own = table[table["method"] == reference].set_index("data set")
     table = table[table["method"] != reference]
     methods = list(dict.fromkeys(table["method"]))
-    fig, axes = plt.subplots(1, len(sets), figsize=(3.2 * len(sets), 0.9 + 0.36 * len(methods)), sharey=True)
+    fig, axes = plt.subplots(1, len(sets), figsize=(3.3 * len(sets), 1.5 + 0.36 * len(methods)), sharey=True,
+                             layout="constrained")
     for ax, key in zip(np.atleast_1d(axes), sets):
         t = table[table["data set"] == key].set_index("method").reindex(methods)
         y = np.arange(len(methods))
@@ -216,16 +270,21 @@ def plot_ratio_intervals(table, *, reference: str = "linear", title: str):
                 continue
             ax.errorbar(t.loc[m, col], i, xerr=[[t.loc[m, col] - t.loc[m, "95% low"]], [t.loc[m, "95% high"] - t.loc[m, col]]],
                         fmt=METHOD_MARKERS.get(m, "o"), color=METHOD_COLORS.get(m), ms=5, capsize=2, lw=2, zorder=2)
-        ax.axvline(1.0, color="k", lw=0.8)
+        ax.axvline(1.0, color="k", lw=1.0, ls="--", zorder=0)
         ax.set_xscale("log")
-        ax.xaxis.set_major_formatter(mpl.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
-        ax.set_title(key, fontsize=10)
+        _ratio_ticks(ax)
+        heading = key
+        if units and key in units and "rms" in own.columns and key in own.index:
+            kind = {"mm": "3-D error", "px": "reprojection error"}.get(units[key], "error")
+            heading += f": {kind}\nratio 1 = {name}, {own.loc[key, 'rms']:.3g} {units[key]}"
+        ax.set_title(heading, fontsize=9.5)
         ax.set_yticks(range(len(methods)), [METHOD_LABELS.get(m, m) for m in methods])
     np.atleast_1d(axes)[0].invert_yaxis()
-    fig.supxlabel(f"held-out RMS error / {METHOD_LABELS.get(reference, reference)}'s (log scale; < 1: smaller error); "
-                  "thick: 95% interval over points, thin: range over fold draws", fontsize=9)
+    fig.supxlabel(f"ratio = held-out RMS error of the method / that of {name}, over the same held-out points "
+                  f"(log scale; dashed line: ratio 1, as good as {name}; left of it: a smaller error)\n"
+                  "thick bar: 95 % paired-bootstrap interval over the points; thin grey bar: range over the fold draws",
+                  fontsize=9)
     fig.suptitle(title)
-    fig.tight_layout()
     return fig
 
 

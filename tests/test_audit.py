@@ -258,7 +258,11 @@ def test_printed_intrinsics_are_row_norms_not_closed_form(values):
     assert not rx["row_norm_consistent"]
     assert 1 < abs(rx["row_norm_diff_px"]) / rx["row_norm_rounding_px"] < 1.5
     assert not ry["row_norm_consistent"]
-    assert ry["row_norm_diff_px"] == pytest.approx(-0.394, abs=1e-3)
+    # |m2| of M_r written out from the printed entries (data/paper_values.csv: m21 = -182.061,
+    # m22 = 3398.451, m23 = -72.017) minus the printed alpha_y = 3404.480: -0.3939 px. Both sides use
+    # the same printed numbers, so they agree to round-off (1e-9 px on a 3404 px norm).
+    by_hand = math.sqrt(182.061**2 + 3398.451**2 + 72.017**2) - 3404.480
+    assert ry["row_norm_diff_px"] == pytest.approx(by_hand, abs=1e-9)
     assert abs(ry["row_norm_diff_px"]) > 100 * ry["row_norm_rounding_px"]
     # still far closer than the closed form
     assert abs(ry["row_norm_diff_px"]) < abs(ry["diff_px"]) / 100
@@ -307,8 +311,17 @@ def test_m13_of_the_left_matrix(values):
     assert (unit["printed_K_r1.r3"].abs() > 0.01).all()
     rot = audit.rotation_table(values)
     closed = rot[rot["R from"] == "closed form (M alone)"].set_index("reading")
-    assert closed.loc["M_l as printed", "angle_r1_r2_deg"] == pytest.approx(103.91, abs=0.01)
-    assert closed.loc["M_r as printed", "angle_r1_r2_deg"] == pytest.approx(90.12, abs=0.01)
+    # The closed-form r1, r2 (ref. [9]) are m1, m2 with their m3 component removed
+    # (u0 = m1.m3/|m3|^2): their angle, written out on the printed rows, is 103.91 deg for M_l
+    # (its doubtful m13) and 90.12 deg for M_r. Same numbers both sides: equal to round-off.
+    for reading, M in (("M_l as printed", PAPER_M_LEFT), ("M_r as printed", PAPER_M_RIGHT)):
+        m1, m2, m3 = M[0, :3], M[1, :3], M[2, :3]
+        r1, r2 = m1 - (m1 @ m3) / (m3 @ m3) * m3, m2 - (m2 @ m3) / (m3 @ m3) * m3
+        angle = math.degrees(math.acos(r1 @ r2 / (np.linalg.norm(r1) * np.linalg.norm(r2))))
+        assert closed.loc[reading, "angle_r1_r2_deg"] == pytest.approx(angle, abs=1e-9), reading
+    # M_l is off by ~14 deg, hundreds of times what the printed rounding can move it (0.06 deg)
+    left = closed.loc["M_l as printed"]
+    assert abs(left["angle_r1_r2_deg"] - 90) > 100 * left["angle_rounding_deg"]
 
 
 def test_m21_readings(values):
@@ -489,14 +502,32 @@ def test_findings_hold_the_numbers_they_judge(values):
     ry = audit.intrinsic_finding(values, "right", "alpha_y", "row_norm")
     assert ry.value - ry.reference == pytest.approx(-0.394, abs=1e-3) and abs(ry.value - ry.reference) > 100 * ry.tolerance
     gap = audit.m21_gap_finding(values)
-    assert gap.value == pytest.approx(1077.76, abs=0.01) and gap.reference == 1082.27
+    # by hand: |m2| = alpha_y (3404.480) gives m21 = +-sqrt(3404.480^2 - 3398.451^2 - 72.017^2) = +-189.284;
+    # the closed-form v0 = m2.m3/|m3|^2 with m3 = (0.598, 0.366, 0.714) is 1303.84 for the positive root
+    # and 1077.76 for the negative one, the nearer the printed v0 = 1082.27 (the reference)
+    m3 = PAPER_M_RIGHT[2, :3]
+    v0 = {s: np.array([s * math.sqrt(3404.480**2 - 3398.451**2 - 72.017**2), 3398.451, -72.017]) @ m3 / (m3 @ m3)
+          for s in (1.0, -1.0)}
+    nearest = min(v0.values(), key=lambda x: abs(x - 1082.27))
+    assert gap.value == pytest.approx(nearest, abs=1e-6) and gap.reference == 1082.27
+    assert abs(gap.value - gap.reference) > gap.tolerance and gap.verdict == "inconsistent"
     counts = audit.basis_count_finding(values, "tensor")
     assert (counts.value, counts.reference, counts.unit) == (1.0, 4.0, "vectors")
     assert audit.abstract_count_finding(values).value == 51
     assert audit.multiplier_finding(values).value == pytest.approx(1e4)
     resolution = audit.mean_resolution_finding(values)
     assert resolution.value == pytest.approx(audit.fig4_mean_plausibility(values)["mean_over_se"].max())
-    assert audit.block_size_finding(values, SMALL).value == pytest.approx(0.567, abs=0.01)
+    # The block [0, 200]^3 seen as its three faces at the origin: their convex hull has the seven corners
+    # other than (200, 200, 200) as vertices, and with every corner in front of the camera u = m1.X / m3.X
+    # takes its extremes on them; the pixel width is the u-range of those corners (0.567 for the printed M_l)
+    corners = np.array([c for c in itertools.product((0.0, SMALL.cube_size), repeat=3) if min(c) == 0.0])
+
+    def width(M):
+        p = np.column_stack([corners, np.ones(len(corners))]) @ M.T
+        assert (p[:, 2] > 0).all()
+        return np.ptp(p[:, 0] / p[:, 2])
+    assert audit.block_size_finding(values, SMALL).value == pytest.approx(width(PAPER_M_LEFT) / width(PAPER_M_RIGHT),
+                                                                          rel=1e-12)
     with pytest.raises(InputError, match="hypothesis"):
         audit.intrinsic_finding(values, "right", "u0", "row_norm")
 
@@ -508,9 +539,25 @@ def findings_table(values):
 
 def test_findings_table_collects_computed_verdicts(values, findings_table):
     t = findings_table
-    assert list(t.columns) == audit.FINDING_COLUMNS and len(t) == 46
+    # one row per check of audit.findings: scale 2, closed-form intrinsics 2 x 4, row norms 3, m21 gap 1,
+    # focal lengths 2 x 2, skew 2, unit rows 2, m13 3, m21 readings 1 + its alternatives in the file,
+    # basis counts 2, abstract count 1, coefficient magnitudes 4, Fig. 4 4, block inside 3, block size 2,
+    # rig rotation 2 (46 with the two alternatives of m21)
+    alternatives = len(audit.printed_row(values, "M", "right", "m21")["alternatives"])
+    assert alternatives == 2
+    assert list(t.columns) == audit.FINDING_COLUMNS
+    assert len(t) == 2 + 8 + 3 + 1 + 4 + 2 + 2 + 3 + (1 + alternatives) + 2 + 1 + 4 + 4 + 3 + 2 + 2
     assert set(t["verdict"]) <= VERDICT_WORDS
-    assert (t["verdict"] == "consistent").sum() == 19 and (t["verdict"] == "not resolvable").sum() == 1
+    # the table's verdicts are those each finding gives alone: every check of FLIPS, whose verdicts on the
+    # transcription the flip test establishes, is a row of the table with that verdict
+    key = list(zip(t["topic"], t["check"], t["reference"].map(repr)))
+    assert len(set(key)) == len(t)
+    by_check = dict(zip(key, t["verdict"]))
+    for name, (check, _, verdict) in FLIPS.items():
+        f = check(values)
+        assert by_check[(f.topic, f.check, repr(f.reference))] == verdict, name
+    # only the resolution check speaks of resolvability, and FLIPS has it "not resolvable"
+    assert (t["verdict"].isin(audit.RESOLUTION)).sum() == 1
     # every claim quotes printed tokens of the transcription
     texts = [x for x in values["printed_text"] if x]
     assert all(any(x in claim for x in texts) for claim in t["claim"])

@@ -43,18 +43,59 @@ def test_time_methods_rows(tiny_sets):
     assert len(rows) == len(seen) == 2 * len(methods)
     assert {(r["method"], r["n_points"]) for r in rows} == {(m, n) for m in methods for n in (30, 60)}
     for r in rows:
+        # the summaries are those of the timed runs it reports
+        assert (r["median_s"], r["min_s"], r["max_s"]) == (np.median(r["times_s"]), min(r["times_s"]),
+                                                           max(r["times_s"]))
         assert 0 < r["min_s"] <= r["median_s"] <= r["max_s"]
         assert r["repeats"] == 2 and len(r["times_s"]) == 2 and r["blas_threads"] == 1
         assert r["ratio_to_opencv"] == pytest.approx(r["median_s"] / next(
             o["median_s"] for o in rows if o["method"] == "opencv" and o["n_points"] == r["n_points"]))
 
 
-def test_every_method_has_a_call_that_runs(tiny_sets):
-    calls = bench.method_calls(tiny_sets[1])
-    assert set(calls) == set(bench.METHODS)
+@pytest.mark.filterwarnings("ignore:candidate_orders")  # 60 points: the improved variant lowers its orders
+def test_every_method_call_computes_what_its_description_says(tiny_sets, monkeypatch):
+    """Each timed callable returns what calling the function METHOD_DESCRIPTIONS names, on the
+    inputs it names (the left camera, orders P = 3, Q = 2, the stereo pair), would return; and the
+    OpenCV runs start from opencv_starts of the DLT guess, one start per run, in order."""
+    from stereocal import baselines
+    from stereocal.baselines import fit_tsai_camera, opencv_guesses
+    from stereocal.correction import fit_paper_camera
+    from stereocal.linear import fit_dlt
+    from stereocal.methods import fit_method
+    from stereocal.sweep import sweep_orders
+    from stereocal.uncertainty import camera_uncertainty
+
+    ps = tiny_sets[1]
+    pts, size = ps.points, ps.image_size
+    world, left = pts.world, pts.left
+    starts_seen = []
+    real_call = baselines.calibrate_camera_call
+
+    def recording_call(w, uv, sz, K0, **kw):
+        starts_seen.append(np.array(K0))
+        return real_call(w, uv, sz, K0, **kw)
+    monkeypatch.setattr(baselines, "calibrate_camera_call", recording_call)
+    calls = bench.method_calls(ps)
+    assert set(calls) == set(bench.METHODS) == set(bench.METHOD_DESCRIPTIONS)
+    assert np.array_equal(calls["linear"](), fit_dlt(world, left))
+    paper = fit_paper_camera(world, left, image_size=size, orders=(3, 2))
+    assert np.array_equal(calls["paper"]().M, paper.M) and calls["paper"]().orders == (3, 2)
+    assert np.array_equal(calls["propagation"]().covariance,
+                          camera_uncertainty(paper, world, left, 0.3).covariance)
     sweep = calls["sweep81"]()
-    assert len(sweep) == 81
-    assert calls["improved"]().name == "improved"
+    assert sweep.equals(sweep_orders(pts, image_size=size, strict=False))
+    assert len(sweep) == 3**4 and {c for c in sweep.columns if c.startswith(("P_", "Q_"))} == \
+        {f"{a}_{c}" for a in "PQ" for c in pts.names}
+    improved = calls["improved"]()
+    assert improved.name == "improved"
+    np.testing.assert_array_equal(improved.reconstruct_points(pts),
+                                  fit_method("improved", pts, image_size=size).reconstruct_points(pts))
+    assert np.array_equal(calls["tsai"]().M, fit_tsai_camera(world, left, image_size=size).M)
+    for _ in range(3):
+        K, dist, R, t = calls["opencv"]()
+        assert K.shape == (3, 3) and R.shape == (3, 3)
+    expected = bench.opencv_starts(opencv_guesses(world, left, image_size=size)["dlt_K"], seed=ps.seed)[:3]
+    assert len(starts_seen) == 3 and all(np.array_equal(a, b) for a, b in zip(starts_seen, expected))
 
 
 def test_opencv_starts_are_the_guess_to_round_off():
@@ -87,15 +128,31 @@ def test_ratios_and_growth_are_computed_from_the_rows():
 
 def test_cli_bench_writes_json(tmp_path, capsys):
     out = tmp_path / "b.json"
-    assert main(["bench", "--sizes", "30,60", "--repeats", "1", "--json", str(out)]) == 0
+    assert main(["bench", "--sizes", "30,60", "--repeats", "2", "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert "ratio_to_opencv" in text and "cv2.calibrateCamera" in text and "growth of the cost" in text
     res = json.loads(out.read_text())
     assert {r["method"] for r in res["results"]} == set(bench.METHODS)
     assert {r["n_points"] for r in res["results"]} == {30, 60}
     assert set(res["growth_exponents"]) == set(bench.METHODS)
-    assert res["settings"]["repeats"] == 1 and res["settings"]["sizes"] == [30, 60]
+    assert res["settings"]["repeats"] == 2 and res["settings"]["sizes"] == [30, 60]
     assert {"numpy", "cv2", "cpu_count", "blas"} <= set(res["machine"])
+    # the printed table holds the reported numbers (seconds to 5 decimals, ratios to 3: half a unit of
+    # the last digit), and each ratio is the one of the reported times
+    printed = {(line.split()[0], int(line.split()[1])): line.split() for line in text.splitlines()
+               if line.split()[:1] and line.split()[0] in bench.METHODS and len(line.split()) == 8}
+    assert len(printed) == len(res["results"])
+    opencv = {r["n_points"]: r for r in res["results"] if r["method"] == "opencv"}
+    for r in res["results"]:
+        row = printed[(r["method"], r["n_points"])]
+        assert r["repeats"] == len(r["times_s"]) == 2  # two runs: the median and the minimum differ
+        assert (r["median_s"], r["min_s"]) == pytest.approx((np.median(r["times_s"]), min(r["times_s"])), rel=1e-10)
+        assert [float(x) for x in row[2:5]] == pytest.approx([r["median_s"], r["min_s"], r["max_s"]], abs=5e-6)
+        # (the JSON keeps 12 significant digits: the ratio of rounded times is known to ~1e-11)
+        assert r["ratio_to_opencv"] == pytest.approx(r["median_s"] / opencv[r["n_points"]]["median_s"], rel=1e-10)
+        assert r["min_ratio_to_opencv"] == pytest.approx(r["min_s"] / opencv[r["n_points"]]["min_s"], rel=1e-10)
+        assert float(row[6]) == pytest.approx(r["ratio_to_opencv"], abs=5e-4)
+        assert float(row[7]) == pytest.approx(r["min_ratio_to_opencv"], abs=5e-4)
 
 
 @pytest.mark.parametrize("sizes, message", [

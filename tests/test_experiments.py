@@ -7,6 +7,8 @@ from stereocal.experiments import (evaluate_methods, extrapolation_split, off_su
                                    scan, scenario_with, selection_bias, summarise_scan)
 from stereocal.scene import Scenario, generate
 
+from helpers import plain_central_points, plain_m34_dlt, plain_triangulate
+
 
 @pytest.fixture(scope="module")
 def all_test_points():
@@ -88,10 +90,17 @@ def test_held_out_errors_do_not_leak(default_data):
         assert not np.allclose(a, b)  # the moved point does calibrate the other folds
 
 
-def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_the_methods():
-    """Both readings vanish for a perfect pinhole without noise; with them, reading A is the
-    m34 DLT's mean 3-D distance and reading B the signed error of the central-point DLT."""
-    from stereocal.experiments import evaluate_methods, fig4_readings, scenario_with
+def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_a_plain_numpy_rederivation():
+    """Both readings vanish for a perfect pinhole without noise; with them, reading A is the mean
+    3-D distance of the m34 DLT and reading B the signed mean error of the central-point DLT.
+
+    The expected values are computed here without the package's fitting or triangulation: eq. (5)
+    by numpy.linalg.lstsq (:func:`helpers.plain_m34_dlt`), the central points by brute force
+    (:func:`helpers.plain_central_points`) and eq. (9) by one SVD per point
+    (:func:`helpers.plain_triangulate`).
+    """
+    from stereocal.correction import MIN_CENTRAL_CONDITIONING, MIN_CENTRAL_RIG_CONDITIONING
+    from stereocal.experiments import fig4_readings, scenario_with
     from stereocal.scene import Scenario, generate
 
     clean = fig4_readings([0.0], base=Scenario(n_test=0, noise_sigma=0.0))
@@ -99,7 +108,18 @@ def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_the_method
     base = Scenario(n_test=0, seed=3)
     row = fig4_readings([0.5], base=base, seeds=[3]).loc[0.5]
     data = generate(scenario_with(base, "lens", 0.5))
-    table = evaluate_methods(data, {"A": ("linear", {"formulation": "m34"}),
-                                    "B": ("linear", {"formulation": "m34", "n_central": 21})}).set_index("method")
-    assert row["A: mean 3-D distance, m34 DLT (mm)"] == pytest.approx(table.loc["A", "mean_dist"], rel=1e-12)
-    assert row["B: signed mean, central DLT (mm)"] == pytest.approx(table.loc["B", ["mean_X", "mean_Y", "mean_Z"]].mean(), rel=1e-9)
+    cal, test = data.calibration, data.test
+    centre = np.array(data.scenario.image_size) / 2.0
+    all_points = [plain_m34_dlt(cal.world, uv) for uv in (cal.left, cal.right)]
+    central = []
+    for uv in (cal.left, cal.right):
+        idx = plain_central_points(cal.world, uv, centre, 21, MIN_CENTRAL_CONDITIONING, MIN_CENTRAL_RIG_CONDITIONING)
+        central.append(plain_m34_dlt(cal.world[idx], uv[idx]))
+    error_a = plain_triangulate(all_points, [test.left, test.right]) - test.world
+    error_b = plain_triangulate(central, [test.left, test.right]) - test.world
+    # the m34 systems have condition numbers ~1e6 and the triangulation ~1e3: the package and the
+    # plain solvers agree to ~1e-9 relative (measured 2e-13); the readings are means, as accurate
+    assert row["A: mean 3-D distance, m34 DLT (mm)"] == pytest.approx(np.linalg.norm(error_a, axis=1).mean(), rel=1e-9)
+    assert row["B: signed mean, central DLT (mm)"] == pytest.approx(error_b.mean(), rel=1e-9)
+    assert row["B: share too large"] == pytest.approx((error_b > 0).mean(), abs=1e-12)
+    assert row["B: 5th percentile (mm)"] == pytest.approx(np.percentile(error_b, 5), rel=1e-9)

@@ -5,7 +5,10 @@ import pytest
 
 from stereocal.cli import main
 from stereocal.evaluation import outlier_threshold, paired_bootstrap
+from stereocal.io import read_points_csv
 from stereocal.real import REAL_DATA_SETS, bootstrap_table, comparison, level_splits
+
+from helpers import plain_normalised_dlt, plain_project
 
 
 @pytest.mark.parametrize("key, n_points, n_cameras", [("bailus", 26, 2), ("bailus_dense", 211, 2), ("myptv", 433, 3),
@@ -23,11 +26,37 @@ def test_data_sets_load_as_documented(key, n_points, n_cameras):
 @pytest.mark.parametrize("path, size", [("bailus_shoot1/corners.csv", "3000 3000"),
                                         ("myptv_example/points.csv", "1280 1024"),
                                         ("heikkila_3d/points.csv", "768 576")])
-def test_calibrate_runs_the_default_methods_on_real_data(path, size, capsys):
-    pts = REAL_DATA_SETS["bailus"].path("x").parents[1] / path
-    assert main(["calibrate", str(pts), "--image-size", *size.split(), "--folds", "3"]) == 0
+def test_calibrate_reports_the_default_methods_on_real_data(path, size, capsys):
+    """The report's table on real data, checked against what the data file and plain NumPy give:
+    the point and camera counts, the points with an error (seen by two cameras, or by the one
+    camera), the linear model's in-sample reprojection RMS of each camera (a normalised DLT of
+    that camera's points, :func:`helpers.plain_normalised_dlt`), and mean <= rms <= max."""
+    file = REAL_DATA_SETS["bailus"].path("x").parents[1] / path
+    pts = read_points_csv(file)
+    assert main(["calibrate", str(file), "--image-size", *size.split(), "--folds", "3"]) == 0
     text = capsys.readouterr().out
-    assert all(f"\n{m} " in text for m in ("linear", "paper", "tsai", "opencv")) and "failed" not in text
+    assert "failed" not in text
+    assert text.startswith(f"{len(pts)} points, {pts.n_cameras} camera(s) from ")
+    header = next(line.split() for line in text.splitlines() if line.startswith("method "))
+    rows = {line.split()[0]: line.split() for line in text.splitlines()
+            if line.split()[:1] and line.split()[0] in ("linear", "paper", "tsai", "opencv")}
+    assert set(rows) == {"linear", "paper", "tsai", "opencv"}
+    # columns: method, mean, median, rms, rms range over draws, max, n, then one in-sample RMS (px) per camera
+    assert header[:10] == ["method", "mean", "median", "rms", "rms", "range", "over", "draws", "max", "n"]
+    assert header[10:10 + 2 * pts.n_cameras:2] == ["rms"] * pts.n_cameras
+    with_error = int((pts.seen.sum(axis=0) >= min(2, pts.n_cameras)).sum())
+    for name, row in rows.items():
+        mean, median, rms, maximum, n = (float(row[k]) for k in (1, 2, 3, 5, 6))
+        low, high = (float(x) for x in row[4].split("-"))
+        assert n == with_error, name
+        # mean <= rms (Cauchy-Schwarz) <= max, median <= max, low <= high; printed to 4 decimals
+        assert mean <= rms + 1e-4 and rms <= maximum and median <= maximum and low <= high, name
+    for c in range(pts.n_cameras):
+        visible = np.isfinite(pts.pixels[c]).all(axis=1)
+        world, uv = pts.world[visible], pts.pixels[c][visible]
+        residual = plain_project(plain_normalised_dlt(world, uv), world) - uv
+        expected = np.sqrt(np.mean(np.sum(residual**2, axis=1)))
+        assert float(rows["linear"][7 + c]) == pytest.approx(expected, abs=5e-4), c  # printed to 3 decimals
 
 
 def test_level_splits_hold_out_each_depth():

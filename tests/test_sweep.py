@@ -53,12 +53,33 @@ def test_select_orders_takes_the_smallest_error(default_data):
 
 
 def test_cross_validation_is_held_out_and_seeded(default_data):
+    """Each combination's row is the statistics of every point reconstructed by cameras fitted
+    without it: recomputed here fold by fold with independent calibrations (fit_paper_camera on
+    the other folds' points, triangulate the held-out fold), to 1e-9 relative."""
     d = default_data
     sz = d.scenario.image_size
-    a = cross_validate_orders(d.calibration, image_size=sz, folds=4, seed=3, candidate_orders=(2, 3))
-    b = cross_validate_orders(d.calibration, image_size=sz, folds=4, seed=3, candidate_orders=(2, 3))
-    assert len(a) == 16 and a.equals(b)
-    c = cross_validate_orders(d.calibration, image_size=sz, folds=4, seed=4, candidate_orders=(2, 3))
+    cal = d.calibration
+    a = cross_validate_orders(cal, image_size=sz, folds=4, seed=3, candidate_orders=(2, 3))
+    b = cross_validate_orders(cal, image_size=sz, folds=4, seed=3, candidate_orders=(2, 3))
+    assert len(a) == 2**4 and a.equals(b)
+    folds = kfold_indices(len(cal), 4, seed=3)
+    # the held-out folds partition the points: each is reconstructed once, by cameras that never saw it
+    assert sorted(np.concatenate(folds).tolist()) == list(range(len(cal)))
+    table = a.set_index(ORDER_COLUMNS)
+    for PL, QL, PR, QR in [(3, 2, 3, 3), (2, 3, 2, 2)]:
+        X = np.full((len(cal), 3), np.nan)
+        for held in folds:
+            train = np.setdiff1d(np.arange(len(cal)), held)
+            assert not set(train) & set(held)
+            fit = cal.subset(train)
+            left = fit_paper_camera(fit.world, fit.left, image_size=sz, orders=(PL, QL))
+            right = fit_paper_camera(fit.world, fit.right, image_size=sz, orders=(PR, QR))
+            X[held] = triangulate([left.M, right.M], [left.correct(cal.left[held]), right.correct(cal.right[held])])
+        expected = error_statistics(X, cal.world)
+        row = table.loc[(PL, QL, PR, QR)]
+        for key in ("rms_dist", "mean_dist", "max_dist", "mean_X", "var_Z"):
+            assert row[key] == pytest.approx(expected[key], rel=1e-9, abs=1e-12), (PL, QL, PR, QR, key)
+    c = cross_validate_orders(cal, image_size=sz, folds=4, seed=4, candidate_orders=(2, 3))
     assert not a.equals(c)  # the folds, not only the points, determine the result
 
 

@@ -224,7 +224,13 @@ def fit_axis_polynomial(uv: np.ndarray, target: np.ndarray, order: int, *, basis
         If there are fewer points than coefficients, or the design matrix's
         condition number exceeds ``max_condition``.
     """
-    fitted, failures, _ = fit_axis_polynomials(uv, np.asarray(target, dtype=float)[:, None], [order], basis=basis,
+    uv = as_points(uv, "uv", 2)
+    target = np.asarray(target, dtype=float)
+    if target.shape != (len(uv),):
+        raise InputError(f"target: expected shape ({len(uv)},), one value per pixel, got {target.shape}")
+    if not np.isfinite(target).all():
+        raise InputError("target: contains NaN or infinite values")
+    fitted, failures, _ = fit_axis_polynomials(uv, target[:, None], [order], basis=basis,
                                                scaling=scaling, max_condition=max_condition, names=(name,))
     if failures:
         raise IllConditionedError(failures[order])

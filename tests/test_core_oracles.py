@@ -93,12 +93,14 @@ def test_hartley_normalisation_is_its_definition(scene):
 
 def test_the_origin_depth_guard_refuses_just_below_its_threshold_and_accepts_just_above():
     """Mistake caught: MIN_ORIGIN_DEPTH 1e-2 -> 1e-9. A camera looking down Z with m34 = c: the origin's
-    depth is c against point depths of about 1000, so c = 0.9 and 1.1 times the threshold times the
-    median depth lie on the two sides."""
+    depth is c against point depths z + c of about 1000. The threshold c = t median(z + c), t = 1e-2, is
+    c* = t median(z) / (1 - t); c = 0.995 and 1.005 c* lie on its two sides (a depth of z - c, or a
+    threshold on median(z), would move the boundary by 2 %)."""
     rng = np.random.default_rng(0)
     world = np.column_stack([rng.uniform(-50, 50, 40), rng.uniform(-50, 50, 40), rng.uniform(900, 1100, 40)])
-    for factor, refused in ((0.9, True), (1.1, False)):
-        c = factor * MIN_ORIGIN_DEPTH * np.median(world[:, 2])
+    boundary = MIN_ORIGIN_DEPTH * np.median(world[:, 2]) / (1 - MIN_ORIGIN_DEPTH)
+    for factor, refused in ((0.995, True), (1.005, False)):
+        c = factor * boundary
         M = np.array([[1000.0, 0, 0, 0], [0, 1000.0, 0, 0], [0, 0, 1.0, c]])
         depth_ratio = c / np.median(np.abs(world[:, 2] + c))
         assert (depth_ratio < MIN_ORIGIN_DEPTH) == refused
@@ -290,6 +292,9 @@ BAD_FIELDS = [
     (("delta_u", "scaling", "sv"), -1.0, "paper camera: scaling: expected finite cu, cv and positive su, sv"),
     (("delta_u",), KeyError, "paper camera: missing or malformed field (KeyError: 'delta_u')"),
     (("delta_v",), "poly", "paper camera: polynomial: expected an object, got str"),
+    (("M",), [[1, 0, 0, 0], [0, 1, 0, 0]], "paper camera: M: expected shape (3, 4), got (2, 4)"),
+    (("M_initial",), [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "paper camera: M_initial: expected shape (3, 4), got (3, 3)"),
+    (("hull",), [[0, 0, 0], [1, 0, 0], [0, 1, 0]], "paper camera: hull: expected an array of shape (N, 2), got shape (3, 3)"),
 ]
 
 
@@ -570,3 +575,185 @@ def test_paper_options_refuse_a_bad_choice_by_name(field, value, message):
         PaperOptions(**{field: value})
     assert str(err.value).startswith(message)
     PaperOptions(n_central=6), PaperOptions(n_central=None), PaperOptions(iterations=1)  # the bounds are allowed
+
+
+def _linear_model(a_u, b_u, a_v, b_v, scaling=Scaling(1500.0, 1000.0, 1000.0, 1000.0)):
+    """delta_u = a_u s + b_u t, delta_v = a_v s + b_v t: the correction is an affine map, whose
+    Jacobian is the constant [[1 + a_u / su, b_u / sv], [a_v / su, 1 + b_v / sv]]."""
+    from stereocal.polynomial import ErrorModel
+
+    # order-1 tensor terms in the package's order: 1, s, t, s t
+    return ErrorModel(AxisPolynomial(1, "tensor", np.array([0.0, a_u, b_u, 0.0]), scaling, np.nan),
+                      AxisPolynomial(1, "tensor", np.array([0.0, a_v, b_v, 0.0]), scaling, np.nan))
+
+
+def test_newton_inverts_an_affine_correction_in_one_step():
+    """Newton's method is exact on an affine map: one step from any start, whatever the coupling of
+    the axes (here the off-diagonal terms are 40 % of the diagonal ones). The second iteration only
+    finds the residual at round-off; a step with a wrong determinant or a wrong adjugate does not."""
+    model = _linear_model(100.0, 400.0, 350.0, -150.0)
+    J = np.array([[1.1, 0.4], [0.35, 0.85]])
+    u0 = np.random.default_rng(8).uniform([0, 0], [3000, 2000], size=(50, 2))
+    ideal = model.correct(u0)
+    assert np.allclose(ideal - model.correct(np.zeros((1, 2))), u0 @ J.T, rtol=1e-12)  # the map written out
+    back, ok = model.invert(ideal, max_iterations=2)
+    assert ok.all() and np.abs(back - u0).max() < 1e-9
+    _, ok1 = model.invert(ideal, max_iterations=1)  # the first-order start alone is not the answer
+    assert not ok1.any()
+
+
+def test_an_affine_correction_that_reverses_the_image_is_refused_everywhere():
+    """det J = (1 + a_u/su)(1 + b_v/sv) - (b_u/sv)(a_v/su) = 1.2 * 1.1 - 1.5 * 1.2 = -0.48 < 0: the map
+    is one to one but mirrors the image, so no pixel's solution keeps the orientation (NaN), although
+    Newton converges (the residual test alone would accept them)."""
+    model = _linear_model(200.0, 1500.0, 1200.0, 100.0)
+    u0 = np.random.default_rng(9).uniform([0, 0], [3000, 2000], size=(20, 2))
+    got, ok = model.invert(model.correct(u0))
+    assert not ok.any() and np.isnan(got).all()
+    mirror_free = _linear_model(200.0, 500.0, 1200.0, 100.0)  # det = 1.32 - 0.6 = 0.72 > 0
+    got, ok = mirror_free.invert(mirror_free.correct(u0))
+    assert ok.all() and np.abs(got - u0).max() < 1e-9
+
+
+def test_convergence_is_judged_on_both_axes():
+    """delta_u = 600 s only: the first-order start is exact in v and off in u by a^2 s / su, so after
+    no Newton step at all (max_iterations=1) only the u residual tells that the point has not converged."""
+    model = _linear_model(600.0, 0.0, 0.0, 0.0)
+    u0 = np.random.default_rng(10).uniform([0, 0], [3000, 2000], size=(20, 2))
+    u0 = u0[np.abs(u0[:, 0] - 1500.0) > 100.0]  # s away from 0, where the start is exact in u too
+    _, ok = model.invert(model.correct(u0), max_iterations=1)
+    assert not ok.any()
+
+
+def test_the_tolerance_widens_with_the_round_off_of_large_pixels():
+    """At pixels of 1e9 the doubles are 2.4e-7 px apart, far above the default 1e-10 px tolerance,
+    which is therefore widened by 8 eps |pixel| (1.8e-6 px). Here Newton lands on the exact double (a
+    zero residual: the widening is a safeguard, not needed by these points), so they converge; a
+    widening of the wrong sign (a negative tolerance beyond 5.6e4 px) would refuse every one."""
+    model = _linear_model(100.0, 50.0, -30.0, 80.0, scaling=Scaling(0.0, 0.0, 1e9, 1e9))
+    u0 = np.random.default_rng(11).uniform(1e9, 2e9, size=(20, 2))
+    back, ok = model.invert(model.correct(u0))
+    assert ok.all() and np.abs(back - u0).max() < 1e3 * np.finfo(float).eps * 2e9
+
+
+def test_a_saved_camera_s_optional_fields_have_their_defaults(saved_camera, scene, monkeypatch):
+    """Without hull, central points or iterations a file still reads: no hull (no pixel is outside),
+    no central point (an empty integer index, not floats), one iteration. The bounds are inclusive:
+    a hull of exactly the largest vertex count, and as many central points as allowed, are read."""
+    import stereocal.correction as correction
+    from stereocal.errors import InputError
+
+    cam, saved = saved_camera
+    bare = {k: v for k, v in saved.items() if k not in ("hull", "central", "iterations")}
+    back = correction.PaperCamera.from_dict(bare)
+    assert back.hull is None and back.iterations == 1
+    assert back.central.shape == (0,) and back.central.dtype.kind == "i"
+    _, world, uv = scene
+    out = back.outside(uv[:10])
+    assert out.dtype == bool and not out.any()
+    monkeypatch.setattr(correction, "MAX_HULL_VERTICES", 4)
+    monkeypatch.setattr(correction, "MAX_SAVED_CENTRAL", 3)
+    square = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]
+    assert len(correction.PaperCamera.from_dict({**saved, "hull": square, "central": [1, 2, 3]}).hull) == 4
+    with pytest.raises(InputError, match="hull: expected a list of 3 to 4 vertices"):
+        correction.PaperCamera.from_dict({**saved, "hull": square + [[5.0, 12.0]]})
+    with pytest.raises(InputError, match="central: expected a list of at most 3 point indices"):
+        correction.PaperCamera.from_dict({**saved, "hull": square, "central": [1, 2, 3, 4]})
+
+
+def test_a_pixel_on_the_hull_is_inside(saved_camera):
+    """A square hull (four vertices: the exact edge-by-edge test) and a 12-gon (the fan search): its
+    vertices and the midpoints of its edges are on the boundary, at distance exactly zero, which
+    counts as inside; a pixel 1e-6 px beyond an edge is outside. The answer is a boolean per pixel."""
+    from stereocal.correction import PaperCamera
+
+    _, saved = saved_camera
+    angles = np.arange(12) * np.pi / 6
+    polygons = ([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]],
+                np.column_stack([np.cos(angles), np.sin(angles)]) * 64.0 + 100.0)
+    for hull in polygons:
+        hull = np.asarray(hull, dtype=float)
+        cam = PaperCamera.from_dict({**saved, "hull": hull.tolist()})
+        mids = (hull + np.roll(hull, -1, axis=0)) / 2
+        edge = np.roll(hull, -1, axis=0) - hull
+        outward = np.column_stack([edge[:, 1], -edge[:, 0]]) / np.linalg.norm(edge, axis=1)[:, None]
+        on = np.vstack([hull, mids])
+        got = cam.outside(on)
+        assert got.dtype == bool and not got.any()
+        assert cam.outside(mids + 1e-6 * outward).all()
+        assert not cam.outside(mids + 1e-6 * outward, margin=1e-5).any()
+
+
+def test_among_many_central_points_the_largest_residuals_are_the_candidates(scene):
+    """With more than MAX_OUTLIER_CANDIDATES (100) central points only the 100 the fit of all leaves
+    largest are left out in turn. A 2,000 px error on one of 150 points puts it among them, so it is
+    found; a test of the 100 smallest residuals (or any 100 without it) would not find it."""
+    from stereocal.correction import MAX_OUTLIER_CANDIDATES, central_outlier
+
+    d, world, uv = scene
+    central = np.sort(np.argsort(((uv - np.array(SIZE) / 2.0) ** 2).sum(axis=1), kind="stable")[:150])
+    assert len(central) > MAX_OUTLIER_CANDIDATES
+    bad = uv.copy()
+    k = 140  # late in the list: not among the first 100 by position either
+    bad[central[k], 0] += 2000.0
+    found = central_outlier(world, bad, central)
+    assert found is not None and found[0] == k
+
+
+# --- eq. (7)'s design: conditions, exactly determined fits, defaults -------------------------------
+
+def test_condition_numbers_are_numpy_s_of_the_vandermonde_matrix():
+    """design_condition and a fit's reported condition are the 2-norm condition number of eq. (7)'s
+    design, here NumPy's tensor Vandermonde matrix (its columns in another order: the singular values
+    do not depend on the order). design_condition's defaults: the tensor basis in raw pixels."""
+    from stereocal.polynomial import design_condition, fit_axis_polynomials
+
+    uv = np.random.default_rng(12).uniform([0, 0], [3000, 2000], size=(60, 2))
+    raw = np.linalg.cond(np.polynomial.polynomial.polyvander2d(uv[:, 0], uv[:, 1], [2, 2]))
+    assert abs(design_condition(uv, 2) / raw - 1) < 1e-6
+    sc = Scaling.make("image", (3000, 2000))
+    st = sc.apply(uv)
+    for order in (1, 2, 3):
+        want = np.linalg.cond(np.polynomial.polynomial.polyvander2d(st[:, 0], st[:, 1], [order, order]))
+        fit = fit_axis_polynomial(uv, uv[:, 0] ** 2 / 3000.0, order, scaling=sc)
+        assert abs(fit.condition / want - 1) < 1e-9
+    # fit_axis_polynomials' own defaults are the same basis and raw pixels
+    target = np.column_stack([np.ones(60), uv[:, 1] / 2000.0])
+    fitted, failures, _ = fit_axis_polynomials(st, target, [1])
+    assert not failures and fitted[1][0].basis == "tensor" and fitted[1][0].scaling == Scaling()
+    assert np.allclose(fitted[1][1](st), target[:, 1], rtol=0, atol=1e-12)
+
+
+def test_an_exactly_determined_polynomial_interpolates():
+    """Order 2 in the tensor basis has 9 coefficients: 9 points in general position determine it, and
+    the fit passes through every target (an exactly determined system); 8 points are refused."""
+    rng = np.random.default_rng(13)
+    uv = rng.uniform([0, 0], [3000, 2000], size=(9, 2))
+    target = rng.normal(0, 50, 9)
+    sc = Scaling.make("bbox", uv=uv)
+    fit = fit_axis_polynomial(uv, target, 2, scaling=sc)
+    assert np.abs(fit(uv) - target).max() < 1e-9 * 50 * fit.condition
+    with pytest.raises(IllConditionedError, match="9 coefficients but only 8 points"):
+        fit_axis_polynomial(uv[:8], target[:8], 2, scaling=Scaling.make("bbox", uv=uv[:8]))
+
+
+def test_no_exponents_make_no_columns():
+    """An empty exponent list is a design of no columns (not an error)."""
+    from stereocal.polynomial import design_from_exponents, design_gradients
+
+    st = np.random.default_rng(14).uniform(-1, 1, (5, 2))
+    empty = np.empty((0, 2), dtype=int)
+    assert design_from_exponents(st, empty).shape == (5, 0)
+    assert all(g.shape == (5, 0) for g in design_gradients(st, empty))
+
+
+def test_refit_dlt_defaults_to_the_normalised_dlt(scene):
+    """refit_dlt without a formulation solves as fit_dlt(formulation="normalized") does, per image set."""
+    from stereocal.linear import refit_dlt
+
+    _, world, uv = scene
+    images = np.stack([uv, uv + 0.3])
+    got = refit_dlt(world, images)
+    for M, image in zip(got, images):
+        want = fit_dlt(world, image, formulation="normalized")
+        assert np.abs(normalize_projection(M) - normalize_projection(want)).max() < 1e-9 * np.abs(want).max()

@@ -1,0 +1,199 @@
+"""Every public entry of the four core modules refuses a malformed argument with the message that
+names it, word for word.
+
+The messages are the ones ``stereocal.validation`` composes (``"<name>: expected an array of shape
+(N, <dim>), got shape <shape>"``, ``"<name>: needs at least <k> points, got <n>"``, ...), written
+out here from its docstrings, not read back from the code: a call that checks the wrong argument,
+with the wrong name, the wrong number of columns or the wrong minimum count says something else.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stereocal.correction import PaperCamera, fit_order_family, fit_paper_camera
+from stereocal.errors import DegenerateConfigurationError, IllConditionedError, InputError
+from stereocal.linear import (decompose_projection, dlt_condition_numbers, fit_dlt, normalize_projection,
+                              skew_angle_deg)
+from stereocal.polynomial import design_condition, fit_axis_polynomial
+from stereocal.triangulation import triangulate
+
+
+@pytest.fixture(scope="module")
+def camera_points(default_data):
+    """The left camera's calibration points of the default rig."""
+    cal = default_data.calibration
+    return cal.world, cal.left, default_data.scenario.image_size
+
+
+def _fits(camera_points):
+    """Every one-camera fit, as ``f(world, image)``."""
+    size = camera_points[2]
+    return {
+        "fit_dlt": fit_dlt,
+        "dlt_condition_numbers": dlt_condition_numbers,
+        "fit_order_family": lambda w, i: fit_order_family(w, i, [2], [2], image_size=size),
+        "fit_paper_camera": lambda w, i: fit_paper_camera(w, i, image_size=size),
+    }
+
+
+def _message(call) -> str:
+    with pytest.raises((InputError, DegenerateConfigurationError)) as info:
+        call()
+    return str(info.value)
+
+
+@pytest.mark.parametrize("fit", ["fit_dlt", "dlt_condition_numbers", "fit_order_family", "fit_paper_camera"])
+def test_every_fit_names_the_argument_its_shape_and_its_minimum(fit, camera_points):
+    world, image, _ = camera_points
+    f = _fits(camera_points)[fit]
+    assert _message(lambda: f(world[:, :2], image)) == f"world: expected an array of shape (N, 3), got shape {(len(world), 2)}"
+    assert _message(lambda: f(world, world)) == f"image: expected an array of shape (N, 2), got shape {world.shape}"
+    # the DLT's 11 unknowns need 6 points; each array is counted on its own, before their lengths
+    assert _message(lambda: f(world[:5], image)) == "world: needs at least 6 points, got 5"
+    assert _message(lambda: f(world, image[:5])) == "image: needs at least 6 points, got 5"
+    assert _message(lambda: f(world[:40], image[:39])) == \
+        "point arrays must have the same number of rows: world has 40, image has 39"
+    nan = image.copy()
+    nan[7, 1] = np.nan
+    assert _message(lambda: f(world, nan)) == "image: 1 row(s) contain NaN or infinite values (first at row 7, column 1)"
+
+
+@pytest.mark.parametrize("fit", ["fit_dlt", "fit_order_family", "fit_paper_camera"])
+def test_every_fit_checks_its_calibration_points(fit, camera_points):
+    """A duplicated world point and a flat target, refused before any fit is attempted."""
+    world, image, _ = camera_points
+    f = _fits(camera_points)[fit]
+    dup = world.copy()
+    dup[9] = dup[3]
+    assert _message(lambda: f(dup, image)).startswith("world: 1 duplicated point(s), e.g. rows 3 and 9 (0-based)")
+    same = np.tile(image[:1], (len(image), 1))
+    assert _message(lambda: f(world, same)).startswith("image: the pixels are ")
+    normal = np.array([0.3, -0.5, 0.81]) / np.linalg.norm([0.3, -0.5, 0.81])  # generic: no two points collapse
+    flat = world - np.outer(world @ normal, normal)
+    assert _message(lambda: f(flat, image)).startswith("world: the points are coplanar")
+
+
+def test_a_fold_may_skip_the_checks_made_at_its_entry(camera_points):
+    """``checked=False`` leaves the point checks to the caller: a duplicated point then passes."""
+    world, image, size = camera_points
+    dup = world.copy()
+    dup[200] = dup[100]
+    with pytest.raises(DegenerateConfigurationError):
+        fit_order_family(dup, image, [2], [2], image_size=size)
+    fam = fit_order_family(dup, image, [2], [2], image_size=size, checked=False)
+    assert (2, 2) in fam.M_by_orders
+
+
+def test_an_order_that_cannot_be_fitted_raises_unless_told_not_to(camera_points):
+    """Order 4 (25 coefficients) on 24 points: refused by default, recorded with ``strict=False``,
+    while order 2 (9 coefficients) of the same call is fitted."""
+    world, image, size = camera_points
+    idx = np.linspace(0, len(world) - 1, 24).astype(int)
+    with pytest.raises(IllConditionedError, match="25 coefficients but only 24 points"):
+        fit_order_family(world[idx], image[idx], [2, 4], [2], image_size=size)
+    fam = fit_order_family(world[idx], image[idx], [2, 4], [2], image_size=size, strict=False)
+    assert set(fam.M_by_orders) == {(2, 2)}
+    assert set(fam.failures) == {("u", 4)} and "25 coefficients but only 24 points" in fam.failures[("u", 4)]
+
+
+def test_matrices_are_named_with_their_shape():
+    M = np.arange(12.0).reshape(3, 4)
+    assert _message(lambda: normalize_projection(M[:, :3])) == "M: expected shape (3, 4), got (3, 3)"
+    assert _message(lambda: decompose_projection(M.T)) == "M: expected shape (3, 4), got (4, 3)"
+    assert _message(lambda: skew_angle_deg(M)) == "K: expected shape (3, 3), got (3, 4)"
+    bad = np.eye(3, 4)
+    bad[1, 1] = np.inf
+    assert _message(lambda: normalize_projection(bad)) == "M: contains NaN or infinite values"
+
+
+def test_polynomials_name_their_pixels(default_data):
+    cam = fit_paper_camera(default_data.calibration.world, default_data.calibration.left,
+                           image_size=default_data.scenario.image_size)
+    model = cam.error_model
+    three = np.ones((4, 3))
+    expected = "pixels: expected an array of shape (N, 2), got shape (4, 3)"
+    for call in (model.du, model.du.gradient, model, model.correct, model.jacobian):
+        assert _message(lambda: call(three)) == expected
+    assert _message(lambda: model.invert(three)) == "ideal: expected an array of shape (N, 2), got shape (4, 3)"
+    assert _message(lambda: design_condition(three, 2)) == "uv: expected an array of shape (N, 2), got shape (4, 3)"
+    assert _message(lambda: fit_axis_polynomial(three, np.ones(4), 1)) == \
+        "uv: expected an array of shape (N, 2), got shape (4, 3)"
+    uv = np.random.default_rng(0).uniform(0, 100, (20, 2))
+    assert _message(lambda: fit_axis_polynomial(uv, np.ones(19), 1)) == \
+        "target: expected shape (20,), one value per pixel, got (19,)"
+    assert _message(lambda: fit_axis_polynomial(uv, np.full(20, np.nan), 1)) == "target: contains NaN or infinite values"
+    assert _message(lambda: cam.outside(three)) == expected
+    assert _message(lambda: cam.project(np.ones((4, 2)))) == "world: expected an array of shape (N, 3), got shape (4, 2)"
+    # no pixel at all is a question with an empty answer, not an error
+    assert cam.outside(np.empty((0, 2))).shape == (0,)
+
+
+def test_triangulation_names_the_camera_and_the_view(default_data):
+    d = default_data
+    Ms, px = [d.left.M, d.right.M], [d.calibration.left, d.calibration.right]
+    assert _message(lambda: triangulate([Ms[0], Ms[1][:2]], px)) == "Ms[1]: expected shape (3, 4), got (2, 4)"
+    n = len(px[0])
+    assert _message(lambda: triangulate(Ms, [px[0], px[1][:-1]])) == \
+        f"pixels[1]: expected shape ({n}, 2), got ({n - 1}, 2)"
+    inf = px[1].copy()
+    inf[3, 0] = np.inf
+    assert _message(lambda: triangulate(Ms, [px[0], inf])) == "pixels[1]: contains infinite values"
+    assert _message(lambda: triangulate(Ms[:1], px[:1])) == "Ms: triangulation needs at least two cameras, got 1"
+    assert _message(lambda: triangulate(Ms, px[:1])) == "pixels: 1 pixel arrays for 2 projection matrices"
+    assert _message(lambda: triangulate(Ms, px, degenerate="skip")) == \
+        "degenerate: expected 'raise' or 'nan', got 'skip'"
+    assert _message(lambda: triangulate(Ms, px, method="svd")).startswith("method: expected one of ")
+
+
+def test_a_singular_camera_block_is_refused_on_both_sides_of_its_threshold():
+    """decompose_projection refuses M when |det M[:, :3]| < 1e-12 |M[:, :3]|_F^3 (scale-free: both
+    sides grow as the cube of M's scale). Here the block is diag(1, 1, e) of norm ~sqrt(2): refused
+    at e = 0.5 x threshold, decomposed at 2 x, whatever the overall scale."""
+    thr = 1e-12 * np.sqrt(2.0) ** 3
+    for scale in (1e-3, 1.0, 1e3):
+        for e, ok in ((0.5 * thr, False), (2.0 * thr, True)):
+            M = scale * np.hstack([np.diag([1.0, 1.0, e]), np.ones((3, 1))])
+            if ok:
+                d = decompose_projection(M, method="rq")
+                assert np.allclose(d.scale * d.K @ np.hstack([d.R, d.t[:, None]]), M, rtol=1e-9, atol=0)
+            else:
+                assert _message(lambda: decompose_projection(M)) == \
+                    "M: its left 3x3 block is singular; not a finite camera"
+
+
+def test_decomposition_fixes_the_sign_and_keeps_the_scale(default_data):
+    """M and -M, scaled by 1e-4 so that det M[:, :3] is well below 1 (a sign test at 0 or at 1 differs
+    there): the same K and R (positive focal lengths, a proper rotation), scale carrying the sign, and
+    scale K [R | t] = M. The default method is the closed form."""
+    M = 1e-4 * default_data.left.M
+    assert 0 < abs(np.linalg.det(M[:, :3])) < 1
+    for method in ("closed_form", "rq"):
+        a, b = decompose_projection(M, method=method), decompose_projection(-M, method=method)
+        assert np.allclose(a.K, b.K, rtol=1e-12) and np.allclose(a.R, b.R, rtol=1e-12, atol=1e-15)
+        assert a.K[0, 0] > 0 and a.K[1, 1] > 0 and abs(np.linalg.det(a.R) - 1) < 1e-6
+        assert np.sign(a.scale) == -np.sign(b.scale)
+        for d, target in ((a, M), (b, -M)):
+            assert np.allclose(d.scale * d.K @ np.hstack([d.R, d.t[:, None]]), target, rtol=1e-6,
+                               atol=1e-9 * np.abs(M).max())
+    default = decompose_projection(M)
+    closed = decompose_projection(M, method="closed_form")
+    assert np.array_equal(default.K, closed.K) and np.array_equal(default.R, closed.R)
+
+
+def test_the_normalized_dlt_refuses_a_null_space_of_dimension_above_one():
+    """Points on one plane (bypassing fit_dlt's coplanarity check, which would refuse them first):
+    the homogeneous system then has a 4-dimensional null space, its second-smallest singular value
+    is round-off, and the refusal prints a condition far beyond the 1e10 limit."""
+    import re
+
+    from stereocal.linear import _normalized_dlt
+
+    g = np.arange(5.0) * 20.0
+    world = np.array([[x, y, 0.0] for x in g for y in g])
+    image = world[:, :2] * 3.0 + np.array([500.0, 400.0]) + 0.01 * world[:, :1] * world[:, 1:2] / 80.0
+    msg = _message(lambda: _normalized_dlt(world, image))
+    m = re.fullmatch(r"world/image: the DLT system has a null space of dimension > 1 \(condition ([0-9.e+]+)\); "
+                     r"the points do not determine M", msg)
+    assert m and float(m.group(1)) > 1e10

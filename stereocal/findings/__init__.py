@@ -13,7 +13,7 @@ verdict rule (:mod:`.rows`, :mod:`stereocal.verdict`) and writes
   row is computed from.
 
 The notebooks read these files (:func:`load`); a sentence that concludes renders
-a row (:mod:`.text`). A run with another master seed writes its rows beside them
+a row (:mod:`.text`), and a notebook's closing bullets are :func:`conclusion` (:mod:`.conclusions`). A run with another master seed writes its rows beside them
 (``data/findings_master<k>.csv``) to show which verdicts survive a new draw.
 """
 
@@ -25,14 +25,16 @@ import pandas as pd
 
 from ..io import replacing, study_path
 from .rows import ROW_COLUMNS, RowSpec, compute_rows, row_specs
+from .conclusions import CONCLUSIONS, conclusion, conclusion_ids, fig4_words
 from .runs import run_all
 from .settings import N_SEEDS, REAL, SYNTHETIC, seeds_of
-from .text import (STATEMENTS, describe, held_out_table, render, rows_frame, seed_summary, stated_ids,
-                   statements_markdown)
+from .text import (STATEMENTS, describe, held_out_table, ratio_grid, render, rows_frame, seed_curve, seed_ranking,
+                   seed_summary, stated_ids, statements_markdown)
 
 __all__ = ["ROW_COLUMNS", "RowSpec", "row_specs", "compute_rows", "run_all", "N_SEEDS", "SYNTHETIC", "REAL",
            "seeds_of", "RUN_TABLES", "load", "load_runs", "write_findings", "describe", "render", "STATEMENTS",
-           "statements_markdown", "stated_ids", "rows_frame", "seed_summary", "held_out_table"]
+           "statements_markdown", "stated_ids", "rows_frame", "seed_summary", "seed_curve", "seed_ranking", "ratio_grid",
+           "held_out_table", "CONCLUSIONS", "conclusion", "conclusion_ids", "fig4_words"]
 
 #: The run tables and their file names in ``data/``.
 RUN_TABLES = {"seeds": "findings_seeds.csv", "points": "findings_points.csv", "draws": "findings_draws.csv",

@@ -12,10 +12,15 @@ A template is Markdown with fields that name a row by its id:
 ``{dr:ID}``
     the ratio's range over fold draws, ``0.91-1.89``;
 ``{v:ID|lower words|higher words|indistinguishable words}``
-    the words for the row's verdict (:mod:`stereocal.verdict`).
+    the words for the row's verdict (:mod:`stereocal.verdict`);
+``{w:NAME}``
+    a word or number of the notebook's own run, given by name to :func:`render`
+    (``words={"cv_orders": "left 4/4, right 4/4"}``): what one seed's verdict says,
+    beside the rows of the table.
 
 A format spec may follow the id after a semicolon (``{e:ID;.3f}``; default
-``.2f``, or ``.3g`` for measurements that are not ratios). Ids have no spaces.
+``.2f``, or ``.3g`` for measurements that are not ratios; a ``{w:NAME}`` without one
+is its value as text). Ids and names have no spaces.
 """
 
 from __future__ import annotations
@@ -29,9 +34,9 @@ from ..errors import InputError
 from .statements import STATEMENTS
 
 __all__ = ["render", "describe", "STATEMENTS", "statements_markdown", "stated_ids", "field_ids", "rows_frame",
-           "seed_summary", "held_out_table"]
+           "seed_summary", "seed_curve", "seed_ranking", "ratio_grid", "held_out_table"]
 
-_FIELD = re.compile(r"\{(r|inv|e|lo|hi|n|dr|v):([^{}|;\s]+)(?:;([^{}|]+))?((?:\|[^{}|]*){3})?\}")
+_FIELD = re.compile(r"\{(r|inv|e|lo|hi|n|dr|v|w):([^{}|;\s]+)(?:;([^{}|]+))?((?:\|[^{}|]*){3})?\}")
 
 
 def _spec(row, spec):
@@ -60,10 +65,28 @@ def _value(kind: str, row, spec, choices) -> str:
     return {"lower": lower, "higher": higher, "indistinguishable": same}[row["verdict"]]
 
 
-def render(template: str, table: pd.DataFrame) -> str:
-    """The template with every field filled from ``table`` (indexed by row id)."""
+def render(template: str, table: pd.DataFrame, words: dict | None = None) -> str:
+    """The template with every field filled from ``table`` (indexed by row id).
+
+    Parameters
+    ----------
+    template : str
+        Markdown with fields (module docstring).
+    table : pandas.DataFrame
+        The findings table (:func:`stereocal.findings.load`).
+    words : dict, optional
+        The values of the template's ``{w:NAME}`` fields, by name.
+
+    Returns
+    -------
+    str
+    """
     def fill(m):
         kind, rid, spec, choices = m.groups()
+        if kind == "w":
+            if words is None or rid not in words:
+                raise InputError(f"findings: no word {rid!r} given to fill the template")
+            return f"{words[rid]:{spec}}" if spec else str(words[rid])
         if rid not in table.index:
             raise InputError(f"findings: no row {rid!r} in the findings table")
         return _value(kind, table.loc[rid], spec, choices or "")
@@ -71,8 +94,8 @@ def render(template: str, table: pd.DataFrame) -> str:
 
 
 def field_ids(template: str) -> list[str]:
-    """The row ids a template cites, in order."""
-    return [m.group(2) for m in _FIELD.finditer(template)]
+    """The row ids a template cites, in order (not the names of its ``{w:NAME}`` fields)."""
+    return [m.group(2) for m in _FIELD.finditer(template) if m.group(1) != "w"]
 
 
 def describe(rid: str, table: pd.DataFrame, *, lower: str = "better than", higher: str = "worse than",
@@ -134,6 +157,88 @@ def seed_summary(seeds: pd.DataFrame, settings, methods, statistic: str = "mean_
             rows.append({"setting": setting, "method": method, "mean": c.estimate, "low": c.low, "high": c.high,
                          "n": c.n})
     return pd.DataFrame(rows, columns=["setting", "method", "mean", "low", "high", "n"])
+
+
+def seed_curve(seeds: pd.DataFrame, settings, values, methods, statistic: str = "mean_dist") -> pd.DataFrame:
+    """Per-seed means of some settings as a scan of one parameter.
+
+    Parameters
+    ----------
+    seeds : pandas.DataFrame
+        The per-seed run table (``findings.load_runs()["seeds"]``).
+    settings : sequence of str
+        Setting keys, one per value of the parameter (``["noise-0.1", "lens-1"]``).
+    values : sequence of float
+        The parameter's value of each setting, in the same order.
+    methods : sequence of str
+    statistic : str
+
+    Returns
+    -------
+    pandas.DataFrame
+        :func:`seed_summary` of the settings and methods, with a column ``value``
+        (each row's parameter value), as :func:`stereocal.plots.plot_scan` reads it.
+    """
+    settings = list(settings)
+    out = seed_summary(seeds, settings, methods, statistic)
+    return out.assign(value=out["setting"].map(dict(zip(settings, values))))
+
+
+def seed_ranking(seeds: pd.DataFrame, settings: dict, methods: dict, columns=("protocol", "lens"),
+                 statistic: str = "mean_dist") -> pd.DataFrame:
+    """:func:`seed_summary` with display names: each method renamed, each setting described by labels.
+
+    Parameters
+    ----------
+    seeds : pandas.DataFrame
+        The per-seed run table.
+    settings : dict
+        Setting key to a tuple of labels, one per name of ``columns``
+        (``{"fig4": ("21 test points", "strong lens (default)")}``).
+    methods : dict
+        Method key to its display name.
+    columns : sequence of str
+        The names of the label columns.
+    statistic : str
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``setting, method, mean, low, high, n`` and the label columns; ``method`` holds the display names.
+    """
+    out = seed_summary(seeds, list(settings), list(methods), statistic)
+    out["method"] = out["method"].map(methods)
+    out[list(columns)] = out["setting"].map(settings).tolist()
+    return out
+
+
+def ratio_grid(table: pd.DataFrame, settings: dict, methods, *, reference: str = "oracle",
+               text: bool = False) -> pd.DataFrame:
+    """The rows ``<setting>:<method>/<reference>`` of the findings table as a grid.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The findings table.
+    settings : dict
+        Row label of the grid to setting key (``{"strong lens (default)": "lens-1"}``).
+    methods : sequence of str
+        The grid's columns.
+    reference : str
+        The ratio's denominator.
+    text : bool
+        False: each cell is the row's estimate (a number); True: its estimate and 95 %
+        interval as :func:`render` writes them, ``"1.48 [1.37, 1.62]"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per setting (indexed by its label), one column per method.
+    """
+    def cell(rid):
+        return render("{r:" + rid + "}", table) if text else table.loc[rid, "estimate"]
+    return pd.DataFrame({m: [cell(f"{k}:{m}/{reference}") for k in settings.values()] for m in methods},
+                        index=list(settings))
 
 
 def held_out_table(runs: dict, table: pd.DataFrame, settings, *, reference: str = "linear") -> pd.DataFrame:

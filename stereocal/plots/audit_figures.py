@@ -2,11 +2,31 @@
 
 from __future__ import annotations
 
+import re
+
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..errors import InputError
 
-__all__ = ["plot_m13_scan", "plot_block_in_image", "plot_term_sizes", "for_display", "format_quantity", "findings_for_display", "finding_line"]
+__all__ = ["plot_m13_scan", "plot_block_in_image", "plot_term_sizes", "for_display", "format_quantity", "findings_for_display", "finding_line",
+           "PLAIN_WORDS", "plain_claim", "is_test", "verdict_word", "plain_finding_line"]
+
+#: The paper's printed words that a finding quotes (``data/paper_values.csv``, column ``printed_text``),
+#: in English: Fig. 4's statements and the printed orders.
+PLAIN_WORDS = {
+    "线性模型下重建的坐标大部分比实际坐标偏大": "with the linear model most reconstructed coordinates are larger than the true ones",
+    "均值为 1.868~4~mm": "the mean is 1.8684 mm",
+    "绝对误差在 0~3~mm 之间": "the absolute error lies between 0 and 3 mm",
+    "绝对误差分布在-1.0~1.0~mm 之间": "the absolute error lies between -1.0 and 1.0 mm",
+    "均值为-0.546~μm": "the mean is -0.546 um",
+    '重建坐标误差"下移" 趋近零值线': "the errors of the reconstructed coordinates move down towards the zero line",
+    "3 阶": "order 3", "2 阶": "order 2", "均取 3 阶": "order 3 (both directions)",
+}
+_CJK = re.compile(r"[\u3000-\u9fff\uff00-\uffef]")
+#: A verdict word of a check that cannot fail, in words that claim no test.
+_NO_TEST_WORDS = {"reproduces": "matches", "does not reproduce": "does not match", "consistent": "matches",
+                  "inconsistent": "does not match"}
 
 
 def plot_m13_scan(values, grid=None):
@@ -192,3 +212,79 @@ def finding_line(finding, *, significant: int = 4) -> str:
     reference = format_quantity(finding.reference, finding.tolerance, significant=significant)
     return (f"[{finding.verdict.upper()}] {finding.check}: {value}{unit} "
             f"(against {reference}{tol}{unit}; the paper: {finding.claim})")
+
+
+def plain_claim(claim: str) -> str:
+    """A finding's quote of the paper (:func:`stereocal.audit.transcription.quote`) in plain English.
+
+    Each ``key: printed text`` part of the quote becomes the English of :data:`PLAIN_WORDS`:
+    the transcription's internal keys (``fig4_linear_mean``) are dropped, a printed order
+    keeps its camera and direction (``order left P`` becomes ``left camera, P``). A part
+    without printed text (a paraphrase in English) is kept as it is.
+
+    Parameters
+    ----------
+    claim : str
+        ``Finding.claim``.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        If a part is in Chinese and has no English in :data:`PLAIN_WORDS`: no
+        untranslated text is printed.
+    """
+    parts = []
+    for part in claim.split("; "):
+        key, _, text = part.partition(": ")
+        if text in PLAIN_WORDS:
+            words = key.split()
+            label = f"{words[1]} camera, {words[2]}: " if words[0] == "order" and len(words) == 3 else ""
+            parts.append(label + PLAIN_WORDS[text])
+        elif _CJK.search(part):
+            raise InputError(f"plain_claim: no English for the printed words {part!r}")
+        else:
+            parts.append(part)
+    return "; ".join(parts)
+
+
+def is_test(finding) -> bool:
+    """Whether a :class:`stereocal.audit.Finding` tests something: False for a check that holds by
+    construction of the study, whose ``check`` says so ("not a test", e.g. the linear model's mean
+    matched by the choice of lens)."""
+    return "not a test" not in finding.check
+
+
+def verdict_word(finding) -> str:
+    """The finding's verdict, in words that claim no test where it is none (:func:`is_test`):
+    ``"reproduces"``, but ``"matches"`` for a check that cannot fail."""
+    return finding.verdict if is_test(finding) else _NO_TEST_WORDS.get(finding.verdict, finding.verdict)
+
+
+def plain_finding_line(finding, *, significant: int = 4) -> str:
+    """:func:`finding_line` in plain English, labelled by what it is.
+
+    The label is the verdict (``[REPRODUCES]``, ``[DOES NOT REPRODUCE]``), or ``[NO TEST]``
+    for a check that cannot fail (:func:`is_test`); the paper's words are given in
+    English (:func:`plain_claim`).
+
+    Parameters
+    ----------
+    finding : stereocal.audit.Finding
+    significant : int
+        Significant digits of a value without tolerance (:func:`format_quantity`).
+
+    Returns
+    -------
+    str
+    """
+    unit = f" {finding.unit}" if finding.unit else ""
+    tol = f" +-{finding.tolerance:.2g}" if finding.tolerance else ""
+    value = format_quantity(finding.value, finding.tolerance, significant=significant)
+    reference = format_quantity(finding.reference, finding.tolerance, significant=significant)
+    label = finding.verdict.upper() if is_test(finding) else "NO TEST"
+    return (f"[{label}] {finding.check}: {value}{unit} "
+            f"(against {reference}{tol}{unit}; the paper: {plain_claim(finding.claim)})")

@@ -9,7 +9,8 @@ from matplotlib import patheffects
 from ..camera import distort_pixels
 from .style import METHOD_COLORS, METHOD_LABELS
 
-__all__ = ["plot_rig_3d", "plot_distortion_field", "plot_residual_field", "plot_error_fields", "plot_image_points", "plot_residual_vs_radius", "plot_image_residuals"]
+__all__ = ["plot_rig_3d", "plot_distortion_field", "plot_residual_field", "plot_error_fields", "plot_image_points", "plot_residual_vs_radius", "plot_image_residuals",
+           "TRUST_PANELS", "plot_trust_maps"]
 
 
 def plot_rig_3d(left, right, world, *, ax=None, title=None):
@@ -217,4 +218,55 @@ def plot_image_residuals(views, *, title: str, unit: str = "px", arrow_fraction:
     fig.suptitle(f"{title}\nevery panel on one scale: arrows {scale:g} times the residual (key arrow at each "
                  f"panel's top right)", fontsize=11)
     fig.tight_layout()
+    return fig
+
+
+#: The panels of :func:`plot_trust_maps`: distance of the test points off the faces (mm), the column
+#: drawn, and its name.
+TRUST_PANELS = ((0.0, "sigma", "propagated sigma"), (0.0, "rms", "actual RMS"), (20.0, "sigma", "propagated, 20 mm off"),
+                (20.0, "rms", "actual, 20 mm off"))
+
+
+def plot_trust_maps(maps: dict, calibration: np.ndarray, *, title: str, methods=("linear", "paper"),
+                    panels=TRUST_PANELS, norm=(0.05, 10)):
+    """Where can each calibration be trusted: per method (rows) and panel (columns), a map over the
+    image of the propagated sigma or the actual RMS error at each test pixel
+    (:func:`stereocal.experiments.trust_map`), on one logarithmic colour scale, with the
+    calibration points and the outline of their region (their convex hull).
+
+    Parameters
+    ----------
+    maps : dict
+        ``(method, distance off the faces) -> trust_map table`` (columns ``u``, ``v`` and
+        the panels' columns).
+    calibration : numpy.ndarray
+        The calibration points' pixels in the image mapped, shape (N, 2).
+    title : str
+        The figure's title.
+    methods : sequence of str
+        One row of panels each.
+    panels : sequence of (float, str, str)
+        Each column's distance, column of the map and name (:data:`TRUST_PANELS`).
+    norm : (float, float)
+        The colour scale's ends (mm).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(calibration).vertices
+    outline = calibration[np.append(hull, hull[0])]
+    fig, axes = plt.subplots(len(methods), len(panels), figsize=(17, 7.4), sharex=True, sharey=True, squeeze=False)
+    for row, m in enumerate(methods):
+        for ax, (d, column, what) in zip(axes[row], panels):
+            t = maps[(m, d)]
+            sc = ax.scatter(t["u"], t["v"], c=t[column], s=8, cmap="cividis", norm=plt.matplotlib.colors.LogNorm(*norm))
+            ax.plot(calibration[:, 0], calibration[:, 1], ",", color="k", alpha=0.3)
+            ax.plot(outline[:, 0], outline[:, 1], color="k", lw=0.8)
+            ax.set_title(f"{m}: {what} (mm)", fontsize=10)
+    axes[0, 0].invert_yaxis()  # image rows grow downwards (the axes share it)
+    fig.colorbar(sc, ax=axes, label="mm (log scale)")
+    fig.suptitle(title)
     return fig

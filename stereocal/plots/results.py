@@ -12,7 +12,8 @@ from matplotlib.patches import Rectangle
 
 from .style import METHOD_COLORS, METHOD_LABELS, METHOD_MARKERS
 
-__all__ = ["plot_order_heatmaps", "plot_signed_errors", "plot_interval_ranking", "plot_scan", "plot_fig4_readings", "plot_ratio_intervals", "plot_ratio_heatmap", "plot_cost"]
+__all__ = ["plot_order_heatmaps", "plot_signed_errors", "plot_interval_ranking", "plot_scan", "plot_fig4_readings", "plot_ratio_intervals", "plot_ratio_heatmap", "plot_cost",
+           "plot_ranking_panels", "plot_mean_with_floor", "plot_coverage_and_bias"]
 
 
 #: Outline of a marked cell of :func:`plot_order_heatmaps`, in turn: the chosen orders' (solid,
@@ -355,4 +356,112 @@ def plot_cost(rows: list, *, title: str | None = None):
     fig.suptitle(title or "What does calibration cost? Median of repeated runs on this machine "
                  "(bars: fastest to slowest run)")
     fig.tight_layout()
+    return fig
+
+
+def plot_ranking_panels(table, *, panel: str, title: str, logx: bool = False, figsize=(13, 4.8), **kwargs):
+    """:func:`plot_interval_ranking` side by side, one panel per value of a column, on a shared method axis.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per method and panel (and group), with a column ``method`` (the
+        names shown) and the column ``panel``.
+    panel : str
+        The column whose values are the panels, in the order they first occur.
+    title : str
+        Each panel's title, with ``{}`` for the panel's value.
+    logx : bool
+        A logarithmic x axis, its ticks written as plain numbers.
+    figsize : (float, float)
+    **kwargs
+        Passed to :func:`plot_interval_ranking` (``value``, ``low``, ``high``, ``xlabel``,
+        ``group``, ``styles``, ``references``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    panels = list(dict.fromkeys(table[panel]))
+    fig, axes = plt.subplots(1, len(panels), figsize=figsize, sharey=True)
+    for ax, name in zip(np.atleast_1d(axes), panels):
+        plot_interval_ranking(table[table[panel] == name].set_index("method"), ax=ax, title=title.format(name),
+                              **kwargs)
+        if logx:
+            ax.set_xscale("log")
+            ax.xaxis.set_major_formatter(plt.FuncFormatter(lambda x, _: f"{x:g}"))
+    fig.tight_layout()
+    return fig
+
+
+def plot_mean_with_floor(summary, ticks, floor: float, *, label: str, xlabel: str, title: str,
+                         method: str = "paper", ylabel: str = "mean 3-D error (mm)",
+                         floor_label: str = "oracle (noise floor, same seeds)"):
+    """One method's mean error over settings, each with its 95 % interval, above the noise floor.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        One row per setting, in order, with ``mean``, ``low`` and ``high``
+        (:func:`stereocal.findings.seed_summary`).
+    ticks : sequence of str
+        The x tick label of each row.
+    floor : float
+        The oracle's mean error, drawn as a dashed line.
+    label, xlabel, title, ylabel, floor_label : str
+    method : str
+        Whose colour the markers take.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    x = np.arange(len(summary))
+    ax.errorbar(x, summary["mean"], yerr=[summary["mean"] - summary["low"], summary["high"] - summary["mean"]],
+                fmt="o-", capsize=4, color=METHOD_COLORS[method], label=label)
+    ax.axhline(floor, color=METHOD_COLORS["oracle"], ls="--", label=floor_label)
+    ax.set_xticks(x, list(ticks))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="upper center")
+    return fig
+
+
+def plot_coverage_and_bias(split, *, coverage_title: str, split_title: str, methods=("linear", "paper"),
+                           bias_floor: float = 1e-5):
+    """Two panels over the lens strength: the share of points inside their 95 % ellipsoids, and the
+    mean squared 3-D error split into the propagated variance and the squared bias.
+
+    Parameters
+    ----------
+    split : pandas.DataFrame
+        One row per lens and method: ``lens``, ``method``, ``coverage95`` with its interval
+        ``low``, ``high``, and ``variance (mm^2)``, ``bias^2 (mm^2)``.
+    coverage_title, split_title : str
+        The panels' titles.
+    methods : sequence of str
+    bias_floor : float
+        Squared biases below it are drawn at it (the axis is logarithmic; a bias can be
+        estimated negative).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, (ax_c, ax_s) = plt.subplots(1, 2, figsize=(13, 4.3))
+    for m in methods:
+        g = split[split["method"] == m]
+        ax_c.errorbar(g["lens"], g["coverage95"], yerr=[g["coverage95"] - g["low"], g["high"] - g["coverage95"]],
+                      fmt="o-", capsize=3, color=METHOD_COLORS[m], label=m)
+        ax_s.plot(g["lens"], g["variance (mm^2)"], "o-", color=METHOD_COLORS[m], label=f"{m}: variance (propagated)")
+        ax_s.plot(g["lens"], np.maximum(g["bias^2 (mm^2)"], bias_floor), "s--", color=METHOD_COLORS[m], mfc="none",
+                  label=f"{m}: squared bias (Monte Carlo)")
+    ax_c.axhline(0.95, color="k", lw=0.8, ls=":")
+    ax_c.set(xlabel="lens strength (x default)", ylabel="share inside the 95 % ellipsoids", title=coverage_title)
+    ax_s.set_yscale("log")
+    ax_s.set(xlabel="lens strength (x default)", ylabel="mean over the test points (mm^2)", title=split_title)
+    ax_c.legend()
+    ax_s.legend(fontsize=8)
     return fig

@@ -26,13 +26,28 @@ METHOD_LABELS = {"linear": "linear (DLT)", "paper": "paper's correction", "tsai"
                  "improved": "improved variant"}
 
 
-def use_study_style() -> None:
-    """Matplotlib settings shared by all notebooks (deterministic SVG output)."""
+def use_study_style(*, precision: int | None = None, width: int | None = None,
+                    max_colwidth: int | None = None) -> None:
+    """Matplotlib settings shared by all notebooks (deterministic SVG output), and pandas's display.
+
+    Parameters
+    ----------
+    precision, width, max_colwidth : int, optional
+        pandas's ``display.precision``, ``display.width`` and ``display.max_colwidth``
+        for the notebook's tables; each left as it is when not given.
+    """
     mpl.rcParams.update({
         "figure.dpi": 100, "savefig.dpi": 110, "figure.figsize": (7.5, 4.5),
         "axes.grid": True, "grid.alpha": 0.3, "axes.titlesize": 11, "axes.labelsize": 10,
         "legend.fontsize": 9, "svg.hashsalt": "stereocal", "svg.fonttype": "none",
     })
+    options = {"precision": precision, "width": width, "max_colwidth": max_colwidth}
+    if any(v is not None for v in options.values()):
+        import pandas as pd
+
+        for name, value in options.items():
+            if value is not None:
+                pd.set_option(f"display.{name}", value)
 
 
 def save_figure(fig, name: str, folder=None, *, formats=("png", "svg")) -> list[Path]:

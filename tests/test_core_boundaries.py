@@ -12,11 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stereocal.correction import PaperCamera, fit_order_family, fit_paper_camera
+from stereocal import reference
+from stereocal.correction import PaperCamera, PaperOptions, fit_order_family, fit_paper_camera
 from stereocal.errors import DegenerateConfigurationError, IllConditionedError, InputError
 from stereocal.linear import (decompose_projection, dlt_condition_numbers, fit_dlt, normalize_projection,
                               skew_angle_deg)
-from stereocal.polynomial import design_condition, fit_axis_polynomial
+from stereocal.polynomial import Scaling, design_condition, fit_axis_polynomial
 from stereocal.triangulation import triangulate
 
 
@@ -35,6 +36,7 @@ def _fits(camera_points):
         "dlt_condition_numbers": dlt_condition_numbers,
         "fit_order_family": lambda w, i: fit_order_family(w, i, [2], [2], image_size=size),
         "fit_paper_camera": lambda w, i: fit_paper_camera(w, i, image_size=size),
+        "reference.calibrate_camera": lambda w, i: reference.calibrate_camera(w, i, size),
     }
 
 
@@ -44,7 +46,8 @@ def _message(call) -> str:
     return str(info.value)
 
 
-@pytest.mark.parametrize("fit", ["fit_dlt", "dlt_condition_numbers", "fit_order_family", "fit_paper_camera"])
+@pytest.mark.parametrize("fit", ["fit_dlt", "dlt_condition_numbers", "fit_order_family", "fit_paper_camera",
+                                 "reference.calibrate_camera"])
 def test_every_fit_names_the_argument_its_shape_and_its_minimum(fit, camera_points):
     world, image, _ = camera_points
     f = _fits(camera_points)[fit]
@@ -60,7 +63,7 @@ def test_every_fit_names_the_argument_its_shape_and_its_minimum(fit, camera_poin
     assert _message(lambda: f(world, nan)) == "image: 1 row(s) contain NaN or infinite values (first at row 7, column 1)"
 
 
-@pytest.mark.parametrize("fit", ["fit_dlt", "fit_order_family", "fit_paper_camera"])
+@pytest.mark.parametrize("fit", ["fit_dlt", "fit_order_family", "fit_paper_camera", "reference.calibrate_camera"])
 def test_every_fit_checks_its_calibration_points(fit, camera_points):
     """A duplicated world point and a flat target, refused before any fit is attempted."""
     world, image, _ = camera_points
@@ -91,11 +94,15 @@ def test_an_order_that_cannot_be_fitted_raises_unless_told_not_to(camera_points)
     while order 2 (9 coefficients) of the same call is fitted."""
     world, image, size = camera_points
     idx = np.linspace(0, len(world) - 1, 24).astype(int)
-    with pytest.raises(IllConditionedError, match="25 coefficients but only 24 points"):
+    msg = "delta_u/delta_v: order 4 (tensor basis) has 25 coefficients but only 24 points to fit them"
+    with pytest.raises(IllConditionedError) as info:
         fit_order_family(world[idx], image[idx], [2, 4], [2], image_size=size)
+    assert str(info.value).startswith(msg)
     fam = fit_order_family(world[idx], image[idx], [2, 4], [2], image_size=size, strict=False)
     assert set(fam.M_by_orders) == {(2, 2)}
-    assert set(fam.failures) == {("u", 4)} and "25 coefficients but only 24 points" in fam.failures[("u", 4)]
+    assert set(fam.failures) == {("u", 4)} and fam.failures[("u", 4)].startswith(msg)
+    fam = fit_order_family(world[idx], image[idx], [2], [2, 4], image_size=size, strict=False)
+    assert set(fam.M_by_orders) == {(2, 2)} and set(fam.failures) == {("v", 4)}
 
 
 def test_matrices_are_named_with_their_shape():
@@ -197,3 +204,75 @@ def test_the_normalized_dlt_refuses_a_null_space_of_dimension_above_one():
     m = re.fullmatch(r"world/image: the DLT system has a null space of dimension > 1 \(condition ([0-9.e+]+)\); "
                      r"the points do not determine M", msg)
     assert m and float(m.group(1)) > 1e10
+
+
+def test_coincident_cameras_are_refused_in_words(default_data):
+    d = default_data
+    assert _message(lambda: triangulate([d.left.M, d.left.M], [d.calibration.left, d.calibration.left])) == \
+        ("Ms/pixels: the cameras see a point along the same ray (coincident cameras or a point on the "
+         "baseline); it cannot be triangulated")
+
+
+@pytest.mark.parametrize("formulation", ["m34", "normalized"])
+def test_with_every_point_central_step_1_is_the_dlt_of_them_all(camera_points, formulation):
+    """n_central=None (every point): no central set is searched, step 1 fits them all,
+    as fit_dlt does with the same formulation, and every point is central."""
+    world, image, size = camera_points
+    world, image = world[::20], image[::20]
+    cam = fit_paper_camera(world, image, image_size=size, orders=(1, 1),
+                           options=PaperOptions(n_central=None, formulation=formulation))
+    assert np.array_equal(cam.central, np.arange(len(world)))
+    want = fit_dlt(world, image, formulation=formulation)
+    assert np.allclose(cam.M_initial / cam.M_initial[2, 3], want / want[2, 3], rtol=1e-9, atol=1e-12)
+
+
+def test_the_reference_s_defaults_are_the_paper_s(camera_points):
+    """calibrate_camera's defaults: orders (3, 2), m34, tensor basis, 21 central points."""
+    world, image, size = camera_points
+    a = reference.calibrate_camera(world, image, size)
+    b = reference.calibrate_camera(world, image, size, (3, 2), formulation="m34", basis="tensor", n_central=21)
+    assert np.array_equal(a.M, b.M) and np.array_equal(a.central, b.central)
+    assert np.array_equal(a.a, b.a) and np.array_equal(a.b, b.b) and len(a.a) == 16 and len(a.b) == 9
+
+
+def test_how_many_central_points_small_sets_use():
+    """The paper's 21 on a set of at least 42 points; on fewer, half the points (never below 8, nor
+    above the set); None: every point; the DLT's 6 points are the least of either."""
+    from stereocal.correction import effective_n_central
+
+    assert [effective_n_central(n, 21) for n in (42, 41, 26, 16, 9, 7, 6)] == [21, 20, 13, 8, 8, 7, 6]
+    assert effective_n_central(100, None) == 100 and effective_n_central(12, 6) == 6
+    assert _message(lambda: effective_n_central(5, 21)) == "world: needs at least 6 points, got 5"
+    assert _message(lambda: effective_n_central(50, 5)) == \
+        "n_central: the linear fit needs an integer of at least 6 points, got 5"
+
+
+def test_without_an_image_size_the_centre_is_the_pixels_bounding_box_s(camera_points):
+    """Step 1's central points are then those nearest the centre of the pixels' bounding box,
+    (min + max) / 2 per axis, written out here."""
+    from stereocal.correction import central_points
+
+    world, image, size = camera_points
+    shifted = image + np.array([700.0, -300.0])  # a bounding box whose centre is not the image's
+    centre = (shifted.min(axis=0) + shifted.max(axis=0)) / 2
+    cam = fit_paper_camera(world, shifted, orders=(2, 2), options=PaperOptions(scaling="bbox"))
+    assert np.array_equal(cam.central, central_points(shifted, 21, centre, world))
+    assert not np.array_equal(cam.central, central_points(shifted, 21, np.array(size) / 2.0, world))
+
+
+def test_an_order_beyond_round_off_is_fitted_by_svd_as_lstsq_does():
+    """Raw pixels (no scaling) at order 4: a design of condition ~3e28, accepted only because
+    max_condition is lifted. Its columns are then not independent in floating point, and the fit is
+    the pseudo-inverse solution NumPy's lstsq gives on the same (Vandermonde) columns: the same fitted
+    values, to the precision a truncated SVD determines them (1e-6 of the target)."""
+    from stereocal.polynomial import fit_axis_polynomials
+
+    uv = np.random.default_rng(15).uniform([0, 0], [3000, 2000], size=(200, 2))
+    target = 1e-3 * uv[:, 0] - 2e-7 * uv[:, 0] * uv[:, 1] + 5.0
+    fit = fit_axis_polynomial(uv, target, 4, scaling=Scaling(), max_condition=np.inf)
+    assert fit.condition * len(uv) * np.finfo(float).eps > 1  # beyond the direct (triangular) solve's reach
+    V = np.polynomial.polynomial.polyvander2d(uv[:, 0], uv[:, 1], [4, 4])
+    want = V @ np.linalg.lstsq(V, target, rcond=None)[0]
+    assert np.abs(fit(uv) - want).max() < 1e-6 * np.abs(target).max()
+    _, _, values = fit_axis_polynomials(uv, target[:, None], [4], max_condition=np.inf)
+    assert np.abs(values[4][:, 0] - fit(uv)).max() < 1e-9 * np.abs(target).max()

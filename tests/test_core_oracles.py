@@ -757,3 +757,41 @@ def test_refit_dlt_defaults_to_the_normalised_dlt(scene):
     for M, image in zip(got, images):
         want = fit_dlt(world, image, formulation="normalized")
         assert np.abs(normalize_projection(M) - normalize_projection(want)).max() < 1e-9 * np.abs(want).max()
+
+
+def test_a_left_out_point_s_companions_are_completed_as_step_1_would(scene):
+    """Fourteen central points on one face of the block near an edge, and one on the next face, moved by
+    360 px. Without that point the others are coplanar, so the test completes them with the points
+    nearest the central pixels' centroid, adding 1, 2, 4, 8, ... of them until the normalised DLT's
+    inverse condition reaches 1e-2. The median residual without it is recomputed here that way,
+    from the definition; the point is named, and the default centre is the centroid."""
+    from stereocal.camera import project
+    from stereocal.correction import central_outlier
+
+    d, world, uv = scene
+    edge = np.flatnonzero((world[:, 0] == 0) & (world[:, 1] == 0) & (world[:, 2] > 80))[0]
+    near = lambda idx: idx[np.argsort(((uv[idx] - uv[edge]) ** 2).sum(axis=1))]  # noqa: E731
+    face = near(np.flatnonzero((world[:, 0] == 0) & (world[:, 1] > 0) & (world[:, 2] > 0)))[:14]
+    other_face = near(np.flatnonzero((world[:, 1] == 0) & (world[:, 0] > 0)))[3]
+    central = np.sort(np.append(face, other_face))
+    k = int(np.flatnonzero(central == other_face)[0])
+    bad = uv.copy()
+    bad[other_face] += [300.0, -200.0]
+    found = central_outlier(world, bad, central)
+    assert found is not None and found[0] == k
+
+    centre = bad[central].mean(axis=0)
+    rest = np.setdiff1d(np.arange(len(world)), central)
+    rest = rest[np.argsort(((bad[rest] - centre) ** 2).sum(axis=1), kind="stable")]
+    others = central[np.arange(len(central)) != k]
+    extra = next(e for e in (0, 1, 2, 4, 8, 16, 32, 64)
+                 if dlt_conditioning(world[np.r_[others, rest[:e]]], bad[np.r_[others, rest[:e]]]) >= 1e-2)
+    assert extra == 8
+    idx = np.r_[others, rest[:extra]]
+    M = fit_dlt(world[idx], bad[idx])
+    without = np.median(np.hypot(*(bad[others] - project(M, world[others])).T))
+    assert abs(found[2] - without) < 1e-9 * without
+    assert central_outlier(world, bad, central, center=centre) == found
+    # completed from elsewhere (the far corner of the image), other points are added
+    moved = central_outlier(world, bad, central, center=np.array(SIZE, dtype=float))
+    assert moved[0] == k and abs(moved[2] / found[2] - 1) > 1e-3  # measured 0.473 against 0.466 px

@@ -276,3 +276,51 @@ def test_an_order_beyond_round_off_is_fitted_by_svd_as_lstsq_does():
     assert np.abs(fit(uv) - want).max() < 1e-6 * np.abs(target).max()
     _, _, values = fit_axis_polynomials(uv, target[:, None], [4], max_condition=np.inf)
     assert np.abs(values[4][:, 0] - fit(uv)).max() < 1e-9 * np.abs(target).max()
+
+
+def test_normalize_projection_scales_m3_to_one_and_fixes_the_sign():
+    """|m3| = 1 and det M[:, :3] > 0, for one matrix and a stack: a camera of tiny focal length
+    (det 1e-6, well below 1) keeps its sign, a mirrored one (det < 0) is negated; a stack is normalised
+    matrix by matrix. A zero third row, a wrong shape or a NaN is refused by name."""
+    M = np.array([[1e-3, 0, 0, 2.0], [0, 1e-3, 0, 3.0], [0, 0, 2.0, 10.0]])
+    half = M / 2.0
+    assert np.allclose(normalize_projection(M), half, rtol=1e-15, atol=0)
+    mirrored = half * np.array([[-1.0], [1.0], [1.0]])
+    assert np.linalg.det(mirrored[:, :3]) < 0
+    assert np.allclose(normalize_projection(4.0 * mirrored), -mirrored, rtol=1e-15, atol=0)
+    stack = np.stack([M, 4.0 * mirrored])
+    assert np.allclose(normalize_projection(stack), np.stack([half, -mirrored]), rtol=1e-15, atol=0)
+    flat = M.copy()
+    flat[2, :3] = 0.0
+    assert _message(lambda: normalize_projection(flat)) == "M: the first three entries of its third row are zero"
+    msg = _message(lambda: normalize_projection(np.ones((2, 4, 4))))
+    assert msg.startswith("M: expected finite matrices of shape (3, 4) or (S, 3, 4)")
+    nan = np.stack([M, M])
+    nan[1, 0, 0] = np.nan
+    assert _message(lambda: normalize_projection(nan)).startswith("M: expected finite matrices of shape (3, 4)")
+
+
+def test_the_reference_functions_default_to_the_paper_s_choices(camera_points):
+    """monomials, polynomial_design, fit_polynomial and correct default to the tensor basis of eq. (7),
+    fit_linear to the paper's m34 = 1."""
+    world, image, size = camera_points
+    assert reference.monomials(3) == reference.monomials(3, "tensor") != reference.monomials(3, "total")
+    assert np.array_equal(reference.polynomial_design(image, 2, size), reference.polynomial_design(image, 2, size, "tensor"))
+    target = image[:, 0] / 1000.0
+    assert np.array_equal(reference.fit_polynomial(image, target, 2, size),
+                          reference.fit_polynomial(image, target, 2, size, "tensor"))
+    a, b = np.ones(9) * 1e-3, np.ones(16) * 1e-3
+    assert np.array_equal(reference.correct(image, a, b, (2, 3), size),
+                          reference.correct(image, a, b, (2, 3), size, "tensor"))
+    assert np.array_equal(reference.fit_linear(world, image), reference.dlt_m34(world, image))
+
+
+def test_unknown_method_names_are_refused_by_name(default_data):
+    from stereocal.triangulation import solve_normal_terms
+
+    with pytest.raises(InputError) as info:
+        decompose_projection(default_data.left.M, method="qr")
+    assert str(info.value) == "method: expected 'closed_form' or 'rq', got 'qr'"
+    with pytest.raises(InputError) as info:
+        solve_normal_terms(np.zeros((10, 1)), method="svd")
+    assert str(info.value).startswith("method: expected one of ")

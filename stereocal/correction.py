@@ -137,7 +137,7 @@ class PaperCamera:
         """Which pixels lie outside the calibrated region (farther than ``margin`` px from the hull).
 
         There the correction is a polynomial extrapolated beyond the points it
-        was fitted to, and can be wildly wrong (notebooks 06 and 10).
+        was fitted to, and can be wildly wrong (notebooks 05 and 07).
         """
         pixels = as_points(pixels, "pixels", 2, min_count=0)
         if self.hull is None or not len(pixels):

@@ -187,7 +187,7 @@ def fig4_readings(factors: Sequence[float], *, base: Scenario = Scenario(n_test=
 
     Reading A, "mean 3-D distance": the paper's DLT (eq. 5, ``m34 = 1``) fitted on
     all calibration points, the mean distance of the reconstructed test points
-    (the normalised DLT beside it). Reading B, "signed bias" (notebook 05): the
+    (the normalised DLT beside it). Reading B, "signed bias" (appendix A1): the
     DLT fitted on the central points only (Section 4, step 1), the signed error of
     every reconstructed coordinate of the test points: its mean, the share of
     coordinates too large and its 5th to 95th percentiles (Fig. 4 prints 1.8684 mm,

@@ -258,7 +258,7 @@ def _per_camera(fit_camera: Callable, *, rotation: bool) -> Callable:
     return fit
 
 
-#: The improved variant of notebook 07: the paper's method with the number of
+#: The improved variant of notebook 06: the paper's method with the number of
 #: central points and the orders (up to 6) both chosen by cross-validation.
 IMPROVED_DEFAULTS = {"candidate_orders": (4, 5, 6), "candidate_n_central": (21, 50, 100, 200), "scope": "per-camera",
                      "min_points_per_term": 2.0}

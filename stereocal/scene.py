@@ -9,18 +9,18 @@ Everything the printed numbers tell about that rig is used here:
   ``M_r`` (these rows are clean in the extracted text);
 * ``r1`` from the printed first rows, ``r1 ~ m1 - u0 m3`` (Ma & Zhang's formula),
   made orthogonal to ``r3`` by Gram-Schmidt, and ``r2 = r3 x r1``; the printed
-  rows are not exactly consistent with the printed intrinsics (see notebook 05),
+  rows are not exactly consistent with the printed intrinsics (see appendix A1),
   so only their direction is used;
 * translation ``t`` from the printed fourth column with the same formula
   (``tz = m34/|m3|``, about 427 mm: the working distance);
 * an image of 3026 x 2166 pixels: twice the mean printed principal point.
 
 ``rig="audited"`` (a :class:`Scenario` field) builds the rig from the values the
-audit of notebook 05 infers instead: ``m13`` of ``M_l`` such that the closed form
+audit of appendix A1 infers instead: ``m13`` of ``M_l`` such that the closed form
 of ref. [9] returns the printed ``u0`` (about -2088; the printed -197.312 repeats
 ``m23``), and focal lengths ``sqrt(alpha^2 - c^2)`` (the printed ``alpha`` read as
 row norms ``|m_i|`` of ``M``). The default stays ``"printed"``: those are the only
-values the paper states; notebook 05 measures how little the choice changes.
+values the paper states; appendix A1 measures how little the choice changes.
 
 The lens (radial and tangential distortion) and the pixel noise are not in the
 paper; they are parameters of :class:`Scenario`, with defaults chosen so that the
@@ -88,7 +88,7 @@ RIG_READINGS = ("printed", "audited")
 
 
 def _audited(M: np.ndarray, intr: Intrinsics, *, fix_m13: bool) -> tuple[np.ndarray, Intrinsics]:
-    """The audit's reading of one printed camera (notebook 05, parts 2 and 4).
+    """The audit's reading of one printed camera (appendix A1, parts 2 and 4).
 
     ``m13`` solves ``u0 = m1 . m3 / |m3|^2`` (ref. [9]) for the printed ``u0``; the focal
     lengths are ``sqrt(alpha^2 - c^2)``, the printed ``alpha`` read as ``|m_i|`` of an ``M``

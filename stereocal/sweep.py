@@ -84,7 +84,7 @@ class OrderSelection:
         camera otherwise.
     candidate_n_central : tuple of int, optional
         Also choose the number of central points of step 1 among these (by
-        cross-validation; not in the paper, see notebook 07).
+        cross-validation; not in the paper, see notebook 06).
     min_points_per_term : float
         Candidate orders whose polynomial has more coefficients than the
         smallest training set's points divided by this are not tried (the

@@ -35,9 +35,9 @@ improved variant's central points), which are discrete and held fixed; and the
 Hartley normalisation of the normalised DLT, held at its value (its effect on the
 solution is of second order on exact data).
 
-M and the polynomials share a gauge (notebook 07): the covariance of ``phi`` is
+M and the polynomials share a gauge (notebook 06): the covariance of ``phi`` is
 singular in that direction, and only what does not depend on the gauge, points
-and projections, is validated (by Monte Carlo coverage, notebook 12).
+and projections, is validated (by Monte Carlo coverage, notebook 08).
 """
 
 from __future__ import annotations

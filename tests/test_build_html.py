@@ -37,7 +37,8 @@ def site(tmp_path_factory):
 
 def test_index_links_every_study_notebook_and_the_glossary(site):
     links = local_links(site / "index.html")
-    expected = [p.with_suffix(".html").name for p in sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))]
+    expected = [p.with_suffix(".html").name for pattern in ("[0-9]*.ipynb", "A[0-9]*.ipynb")
+                for p in sorted((ROOT / "notebooks").glob(pattern))]  # the path, then the appendices
     assert [link for link in links if link in expected] == expected  # all of them, in order
     assert "GLOSSARY.html" in links
     solutions = sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb"))
@@ -46,7 +47,7 @@ def test_index_links_every_study_notebook_and_the_glossary(site):
 
 def test_every_local_link_of_every_page_resolves(site):
     pages = sorted(site.rglob("*.html"))
-    assert len(pages) >= 12  # ten notebooks, the glossary, the index
+    assert len(pages) >= 13  # eleven notebooks (appendices included), the glossary, the index
     for page in pages:
         for target in local_links(page):
             assert (page.parent / target).is_file(), f"{page.relative_to(site)} links to missing {target}"
@@ -96,6 +97,25 @@ def test_links_are_rewritten_relative_and_the_build_is_deterministic(tiny, tmp_p
     build_html.build(tiny, out_b)
     assert all(p.read_bytes() == (out_b / p.relative_to(out_a)).read_bytes() for p in written)
 
+
+
+def test_appendices_follow_the_numbered_path_in_the_index_and_the_navigation(tmp_path):
+    """``A1_...`` notebooks are built too, listed under "Appendices" after the numbered path, each with its
+    solutions, and the navigation leads from the last numbered notebook to the first appendix."""
+    folder = tmp_path / "notebooks"
+    _notebook(folder / "01_first.ipynb", "# 01. First")
+    _notebook(folder / "02_second.ipynb", "# 02. Second")
+    _notebook(folder / "A1_extra.ipynb", "# A1. Extra")
+    _notebook(folder / "solutions" / "A1_extra.ipynb", "# Solutions to A1", executed=False)
+    (folder / "GLOSSARY.md").write_text("# Glossary\n", encoding="utf-8")
+    out = tmp_path / "html"
+    build_html.build(folder, out)
+    index = (out / "index.html").read_text(encoding="utf-8")
+    assert index.index("02. Second") < index.index("<h2>Appendices</h2>") < index.index("A1. Extra") \
+        < index.index("Solutions to A1") < index.index("Glossary")
+    assert "Other solutions" not in index
+    assert 'href="A1_extra.html"' in (out / "02_second.html").read_text(encoding="utf-8")
+    assert 'href="../A1_extra.html"' in (out / "solutions" / "A1_extra.html").read_text(encoding="utf-8")
 
 @pytest.mark.parametrize("damage, message", [
     (lambda f: (f / "02_second.ipynb").write_text("{not json", encoding="utf-8"), "02_second.ipynb: unreadable"),

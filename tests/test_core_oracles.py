@@ -11,7 +11,7 @@ from dataclasses import replace
 from stereocal.camera import Distortion
 from stereocal.correction import (MIN_CENTRAL_CONDITIONING, PaperOptions, fit_order_family, fit_paper_camera)
 from stereocal.errors import DegenerateConfigurationError, IllConditionedError
-from stereocal.linear import (MIN_ORIGIN_DEPTH, check_origin_depth, dlt_conditioning, fit_dlt, hartley_transforms,
+from stereocal.linear import (check_origin_depth, dlt_conditioning, fit_dlt, hartley_transforms,
                               normalize_projection)
 from stereocal.polynomial import AxisPolynomial, Scaling, fit_axis_polynomial
 from stereocal.scene import Scenario, generate
@@ -98,12 +98,13 @@ def test_the_origin_depth_guard_refuses_just_below_its_threshold_and_accepts_jus
     threshold on median(z), would move the boundary by 2 %)."""
     rng = np.random.default_rng(0)
     world = np.column_stack([rng.uniform(-50, 50, 40), rng.uniform(-50, 50, 40), rng.uniform(900, 1100, 40)])
-    boundary = MIN_ORIGIN_DEPTH * np.median(world[:, 2]) / (1 - MIN_ORIGIN_DEPTH)
+    t = 1e-2  # the documented threshold, written out (not read from the module under test)
+    boundary = t * np.median(world[:, 2]) / (1 - t)
     for factor, refused in ((0.995, True), (1.005, False)):
         c = factor * boundary
         M = np.array([[1000.0, 0, 0, 0], [0, 1000.0, 0, 0], [0, 0, 1.0, c]])
         depth_ratio = c / np.median(np.abs(world[:, 2] + c))
-        assert (depth_ratio < MIN_ORIGIN_DEPTH) == refused
+        assert (depth_ratio < t) == refused  # the test's own arithmetic puts c on the intended side
         if refused:
             with pytest.raises(IllConditionedError, match="focal plane"):
                 check_origin_depth(world, M)

@@ -52,7 +52,7 @@ def test_the_paper_rule_is_optimistic_on_small_sets():
     out = selection_bias([0, 1], base=Scenario(n_test=0, spacing=40.0))
     paper = out[out["rule"] == "in-sample"]
     assert (paper["n_points"] == 90).all()
-    assert paper["gap"].mean() > 0.02  # mm; measured about 0.07 (notebook 07)
+    assert paper["gap"].mean() > 0.02  # mm; measured about 0.07 (notebook 06)
 
 
 def test_headline_numbers_of_the_default_scenario(all_test_points):

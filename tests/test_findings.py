@@ -137,7 +137,7 @@ def test_the_findings_tool_compares_master_seeds(capsys):
 
 @pytest.mark.parametrize("key, image_size", [("bailus_dense", (3000, 3000)), ("myptv", (1280, 1024))])
 def test_calibrate_with_its_defaults_prints_the_held_out_rms_of_the_table(key, image_size, runs, capsys):
-    """The command line and notebook 10 evaluate a file the same way: calibrate's default evaluation
+    """The command line and notebook 07 evaluate a file the same way: calibrate's default evaluation
     (5 folds drawn 10 times) prints, for every default method, the held-out RMS of data/findings_points.csv."""
     from stereocal.cli import main
     from stereocal.real import REAL_DATA_SETS
@@ -161,7 +161,7 @@ def test_every_verdict_a_notebook_states_survives_a_reseeded_run(table):
 
     other = load(1)
     field = re.compile(r"\{v:([^{}|;\s]+)\|")
-    for path in sorted((ROOT / "notebooks").glob("[0-9]*.ipynb")) + sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb")):
+    for path in sorted((ROOT / "notebooks").glob("[0-9A]*.ipynb")) + sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb")):
         code = "".join("".join(c["source"]) for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code")
         for rid in field.findall(code):
             assert table.loc[rid, "verdict"] == other.loc[rid, "verdict"], f"{path.name}: {rid}"

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb")) + sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb"))
+NOTEBOOKS = (sorted((ROOT / "notebooks").glob("[0-9]*.ipynb")) + sorted((ROOT / "notebooks").glob("A[0-9]*.ipynb"))
+             + sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb")))
 
 _NUMBER = r"[-−]?\d+(?:\.\d+)?(?:e[-+−]?\d+)?"
 PATTERNS = {  # kind -> regex whose group "n" is the number to look for

@@ -32,3 +32,22 @@ def test_no_results_is_an_error(tmp_path, capsys):
     fake.chmod(0o755)
     assert mutation_report.main(["report", str(fake)]) == 2
     assert "no mutmut results" in capsys.readouterr().err
+
+
+def test_survivors_are_sorted_by_kind_and_a_real_change_is_other():
+    """Each rule on a mutant of its kind; a change of the arithmetic is no kind at all."""
+    cases = [
+        ("x = np.asarray(x, dtype=float)", "x = np.asarray(x, dtype=None)", "dtype"),
+        ('with np.errstate(divide="ignore"):', "with np.errstate():", "errstate"),
+        ('o = np.argsort(d, kind="stable")', 'o = np.argsort(d, kind="STABLE")', "sort kind"),
+        ('g = np.einsum("ni,nj->nij", a, a)', 'g = np.einsum("NI,NJ->NIJ", a, a)', "einsum case"),
+        ("A[0::2, 8:12] = r", "A[0::2, 8:13] = r", "slice end"),
+        ("if abs(d) < t * s:", "if abs(d) <= t * s:", "boundary equality"),
+        ("_, s, vt = np.linalg.svd(A, full_matrices=False)", "_, s, vt = np.linalg.svd(A, )", "svd or lstsq option"),
+        ('raise InputError(f"{name}: bad")', 'raise InputError(f"XX{name}: badXX")', "message wording"),
+        ("x = a - b", "x = a + b", "other"),
+        ("coef = np.linalg.lstsq(A, t, rcond=None)[0]", "coef = np.linalg.lstsq(A, t, rcond=None)[1]", "other"),
+        ("same", "same", "other"),
+    ]
+    for a, b, kind in cases:
+        assert mutation_report.kind_of(a, b) == kind, (a, b)

@@ -7,15 +7,24 @@ import nbformat
 import pytest
 
 FOLDER = Path(__file__).resolve().parents[1] / "notebooks"
-NOTEBOOKS = sorted(FOLDER.glob("[0-9]*.ipynb"))
-SOLUTIONS = sorted((FOLDER / "solutions").glob("[0-9]*.ipynb"))
+NOTEBOOKS = sorted(FOLDER.glob("[0-9]*.ipynb")) + sorted(FOLDER.glob("A[0-9]*.ipynb"))  # the path, the appendices
+SOLUTIONS = sorted((FOLDER / "solutions").glob("[0-9]*.ipynb")) + sorted((FOLDER / "solutions").glob("A[0-9]*.ipynb"))
 
 
 def test_every_notebook_of_the_readme_is_there():
     """The README's table of notebooks and the notebooks folder list the same study."""
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    listed = sorted(set(re.findall(r"^\| `(\d\d_[a-z0-9_]+)` \|", readme, flags=re.M)))
-    assert listed == [p.stem for p in NOTEBOOKS]
+    listed = re.findall(r"^\| `((?:\d\d|A\d)_[a-z0-9_]+)` \|", readme, flags=re.M)
+    assert listed == [p.stem for p in NOTEBOOKS]  # in reading order: 01, 02, ..., then the appendices
+
+
+def test_the_study_path_is_numbered_without_a_gap_and_the_appendices_follow():
+    """01, 02, ... with no number missing, then the appendices A1, A2, ... (issue 22, item 1)."""
+    numbers = [p.name.split("_", 1)[0] for p in NOTEBOOKS]
+    path = [n for n in numbers if not n.startswith("A")]
+    appendices = numbers[len(path):]
+    assert path == [f"{k:02d}" for k in range(1, len(path) + 1)]
+    assert appendices and appendices == [f"A{k}" for k in range(1, len(appendices) + 1)]
 
 
 def test_every_study_notebook_has_its_solutions_and_exercises():

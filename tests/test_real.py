@@ -1,4 +1,4 @@
-"""The real data sets and the statistics notebook 10 draws from them."""
+"""The real data sets and the statistics notebook 07 draws from them."""
 
 import numpy as np
 import pytest

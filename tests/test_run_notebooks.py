@@ -21,8 +21,8 @@ def test_the_plan_of_the_study():
     plan = run_notebooks._plan(paths)
     by_name = {(p.parent.name, p.stem): v for p, v in plan.items()}
     assert not any(after for _, after, _ in plan.values())  # every notebook reads committed tables only
-    assert [p for p, (_, _, alone) in plan.items() if alone] == [ROOT / "notebooks" / "08_cost.ipynb"]  # timings
-    assert not by_name[("notebooks", "06_where_it_works")][1]
+    assert [p for p, (_, _, alone) in plan.items() if alone] == [ROOT / "notebooks" / "A2_cost.ipynb"]  # timings
+    assert not by_name[("notebooks", "05_where_it_works")][1]
 
 
 def _notebook(folder: Path, name: str, code: str = "", alone: bool = False) -> Path:

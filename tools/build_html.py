@@ -2,13 +2,14 @@
 
 Usage: .venv/bin/python tools/build_html.py [OUTDIR]        (default build/html)
 
-Converts, without executing anything, every study notebook ``notebooks/[0-9]*.ipynb``,
+Converts, without executing anything, every study notebook ``notebooks/[0-9]*.ipynb`` and
+every appendix ``notebooks/A[0-9]*.ipynb``,
 every solution notebook ``notebooks/solutions/*.ipynb`` (if the folder exists) and
 ``notebooks/GLOSSARY.md`` with nbconvert's "lab" template, outputs included, into
 OUTDIR, keeping the layout of ``notebooks/`` (solutions go to ``OUTDIR/solutions/``).
-``OUTDIR/index.html`` lists the study notebooks in order, each with its title (its first
-markdown heading) and its solutions (the solution notebooks whose name starts with the
-same number), then the glossary.
+``OUTDIR/index.html`` lists the study notebooks in order, then the appendices, each with its
+title (its first markdown heading) and its solutions (the solution notebooks whose name starts
+with the same number, ``A1`` for an appendix), then the glossary.
 
 Links between the study's own files (``03_polynomial_correction.ipynb#The-sweep``,
 ``../GLOSSARY.md``) are rewritten to the corresponding ``.html`` page, relative, so the
@@ -47,7 +48,9 @@ GLOSSARY = "GLOSSARY.md"
 _HEADING = re.compile(r"^ {0,3}#{1,6}[ \t]+(?P<text>.+?)(?:[ \t]+#+)?[ \t]*$", re.M)
 _HREF = re.compile(r"""(?P<lead>\bhref=)(?P<q>["'])(?P<target>.*?)(?P=q)""")
 _IMG_SRC = re.compile(r"""(?P<lead><img\b[^>]*?\bsrc=)(?P<q>["'])(?P<src>.*?)(?P=q)""")
-_NUMBER = re.compile(r"^\d+")
+_NUMBER = re.compile(r"^A?\d+")
+#: The study notebooks of a folder, in reading order: the numbered path, then the appendices (A1_, A2_).
+STUDY_PATTERNS = ("[0-9]*.ipynb", "A[0-9]*.ipynb")
 
 
 def _href(path: str) -> str:
@@ -73,7 +76,7 @@ class Page:
 
     @property
     def number(self) -> str | None:
-        """The leading digits of the file name ("03" of 03_polynomial_correction), if any."""
+        """The leading number of the file name ("03" of 03_polynomial_correction, "A1" of A1_audit), if any."""
         match = _NUMBER.match(self.source.name)
         return match.group(0) if match else None
 
@@ -104,10 +107,11 @@ def notebook_title(nb: nbformat.NotebookNode, fallback: str) -> str:
 
 
 def collect_pages(folder: Path) -> tuple[list[Page], list[Page], Page]:
-    """Study notebooks, solution notebooks (both sorted by name) and the glossary of ``folder``."""
-    study_paths = sorted(folder.glob("[0-9]*.ipynb"))
+    """Study notebooks (the numbered path, then the appendices), solution notebooks (sorted by name) and the
+    glossary of ``folder``."""
+    study_paths = [p for pattern in STUDY_PATTERNS for p in sorted(folder.glob(pattern))]
     if not study_paths:
-        raise BuildError(f"{folder}: no study notebooks ([0-9]*.ipynb) found")
+        raise BuildError(f"{folder}: no study notebooks ([0-9]*.ipynb, A[0-9]*.ipynb) found")
     solution_paths = sorted((folder / "solutions").glob("*.ipynb"))
 
     def page(path: Path, executed: bool) -> Page:
@@ -209,15 +213,19 @@ def render_page(exporter: HTMLExporter, folder: Path, page: Page, nav: str,
 
 
 def index_html(study: list[Page], solutions: list[Page], glossary: Page) -> str:
-    """The index: study notebooks in order with their solutions, other solutions, the glossary."""
+    """The index: study notebooks in order with their solutions, then the appendices with theirs, other
+    solutions, the glossary."""
 
     def link(page: Page) -> str:
         return f'<a href="{_href(str(page.output))}">{html.escape(page.title)}</a>'
 
-    rows = []
-    for page in study:
+    def row(page: Page) -> str:
         own = "".join(f"\n<li>{link(s)}</li>" for s in solutions if s.number == page.number)
-        rows.append(f"<li>{link(page)}" + (f'\n<ul class="sol">{own}\n</ul>' if own else "") + "</li>")
+        return f"<li>{link(page)}" + (f'\n<ul class="sol">{own}\n</ul>' if own else "") + "</li>"
+
+    appendix = [p for p in study if p.number and p.number.startswith("A")]
+    rows = [row(p) for p in study if p not in appendix]
+    appendices = ("<h2>Appendices</h2>\n<ul>\n" + "\n".join(row(p) for p in appendix) + "\n</ul>\n") if appendix else ""
     orphans = [s for s in solutions if s.number not in {p.number for p in study}]
     other = ("<h2>Other solutions</h2>\n<ul>\n" + "\n".join(f"<li>{link(s)}</li>" for s in orphans)
              + "\n</ul>\n") if orphans else ""
@@ -227,7 +235,7 @@ def index_html(study: list[Page], solutions: list[Page], glossary: Page) -> str:
             "</head>\n<body>\n<h1>stereocal: a reproducible study of polynomial stereo calibration</h1>\n"
             "<p>Guo, Jiang &amp; Wu (2008), <em>A New Method of Calibration for Non-Linear Camera Model</em>, "
             "re-examined. The notebooks are shown as they were last executed; read them in order.</p>\n"
-            "<h2>The notebooks</h2>\n<ul>\n" + "\n".join(rows) + "\n</ul>\n" + other
+            "<h2>The notebooks</h2>\n<ul>\n" + "\n".join(rows) + "\n</ul>\n" + appendices + other
             + f"<h2>Reference</h2>\n<ul>\n<li>{link(glossary)}</li>\n</ul>\n</body>\n</html>\n")
 
 

@@ -8,9 +8,9 @@ committed notebooks).
 
 ``--jobs`` notebooks run at once (default: the number of CPUs, at most 2). The
 order still holds where it matters: a notebook that reads a table another one
-writes (``study_path("data", "10_...")``) starts after that notebook has
+writes (``study_path("data", "07_...")``) starts after that notebook has
 finished, and a notebook whose metadata says ``"stereocal": {"run_alone": true}``
-(the timings of notebook 08) runs with nothing else beside it, so that its
+(the timings of appendix A2) runs with nothing else beside it, so that its
 measurements are not those of a shared machine. A notebook's results do not
 depend on what runs beside it.
 
@@ -30,15 +30,19 @@ from pathlib import Path
 import nbformat
 from nbclient import NotebookClient
 
-#: A table of the study read by a notebook: ``study_path("data", "10_held_out.csv")`` reads notebook 10's.
-_READS = re.compile(r"""study_path\(\s*["']data["']\s*,\s*["'](\d\d)_""")
+#: A table of the study read by a notebook: ``study_path("data", "07_held_out.csv")`` reads notebook 07's.
+_READS = re.compile(r"""study_path\(\s*["']data["']\s*,\s*["']([0-9A]\d)_""")
+
+#: The study's notebooks in a folder, in reading order: the numbered path (01_..., 02_...), then the
+#: appendices (A1_..., A2_...).
+PATTERNS = ("[0-9]*.ipynb", "A[0-9]*.ipynb")
 
 
 def notebooks(args: list[str]) -> list[Path]:
     paths: list[Path] = []
     for arg in args or ["notebooks"]:
         p = Path(arg)
-        paths.extend(sorted(p.glob("[0-9]*.ipynb")) if p.is_dir() else [p])
+        paths.extend([q for pattern in PATTERNS for q in sorted(p.glob(pattern))] if p.is_dir() else [p])
     return paths
 
 
@@ -49,7 +53,7 @@ def _plan(paths: list[Path]) -> dict:
         nb = nbformat.read(path, as_version=4)
         code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
         prefixes = set(_READS.findall(code))
-        after = {p for p in paths if p != path and p.name[:2] in prefixes}
+        after = {p for p in paths if p != path and p.name.split("_", 1)[0] in prefixes}
         alone = bool(nb.metadata.get("stereocal", {}).get("run_alone", False))
         plan[path] = (nb, after, alone)
     return plan

@@ -155,7 +155,7 @@ def linear_mean_finding(summary: pd.DataFrame, values: pd.DataFrame, label: str 
 
     Reading ``"A"``: the mean 3-D distance (the study's lens is chosen so that
     this holds: it calibrates the scenario, it does not test the method).
-    Reading ``"B"``: the signed mean per coordinate (notebook 05's reading; row
+    Reading ``"B"``: the signed mean per coordinate (appendix A1's reading; row
     ``label`` is then the DLT fitted on the central points). ``relative_tolerance``
     is a share of the printed mean.
     """

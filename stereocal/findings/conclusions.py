@@ -43,7 +43,7 @@ CONCLUSIONS: dict[str, list[str]] = {
         "each) of it; no sample of {w:n_coordinates} coordinates resolves a micrometre, and "
         "over 30 seeds of them the mean is {r:fig4:paper.signed_mean;.3f} mm.",
     ],
-    "06_where_it_works": [
+    "05_where_it_works": [
         "- **Noise.** OpenCV tracks the oracle at every noise level. The paper's method has a floor of its own without "
         "noise ({e:noise-0:paper;.3f} mm) and is {r:noise-0.1:paper/oracle} times the oracle at 0.1 px and "
         "{r:noise-1:paper/oracle} at 1 px; at 1 px it is {v:noise-1:paper/tsai|" + _BETTER + "} Tsai.",
@@ -64,7 +64,7 @@ CONCLUSIONS: dict[str, list[str]] = {
         "the paper's method is {v:extent-100:paper/opencv|" + _BETTER + "} OpenCV "
         "({r:extent-100:paper/opencv}), and OpenCV is {r:extent-100:opencv/oracle} times the floor.",
     ],
-    "10_real_data": [
+    "07_real_data": [
         "- Against the linear model, the paper's method: bailus {r:real-bailus:paper/linear}, bailus_dense "
         "{r:real-bailus_dense:paper/linear}, MyPTV {r:real-myptv:paper/linear} ({v:real-myptv:paper/linear|" + _SHORT
         + "}), Heikkila {r:real-heikkila:paper/linear}; the improved variant: bailus "
@@ -93,7 +93,7 @@ def conclusion(notebook: str, table: pd.DataFrame, words: dict | None = None, *,
     Parameters
     ----------
     notebook : str
-        The notebook's file name without ``.ipynb`` (``"06_where_it_works"``).
+        The notebook's file name without ``.ipynb`` (``"05_where_it_works"``).
     table : pandas.DataFrame
         The findings table (:func:`stereocal.findings.load`).
     words : dict, optional

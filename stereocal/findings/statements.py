@@ -1,4 +1,4 @@
-"""The study's findings in words: the README's "What the study found" and notebook 11's findings.
+"""The study's findings in words: the README's "What the study found" and notebook 09's findings.
 
 Each statement is a title and a template whose numbers and directions are
 fields naming rows of ``data/findings.csv`` (:mod:`.text`); nothing here is a
@@ -18,9 +18,9 @@ STATEMENTS: list[tuple[str, str]] = [
      + _BETTER + "} the linear model it corrects), {r:lens-0.2:paper/linear} with a typical lens (a fifth of the "
      "default), {r:lens-0.6:paper/linear} at 0.6 of the default and {r:lens-1:paper/linear} with the default, a "
      "strong barrel lens (30 seeds each; the whole curve is "
-     "`06_error_vs_lens`). The default lens was chosen so that one reading of the paper's Fig. 4 matches: the "
+     "`05_error_vs_lens`). The default lens was chosen so that one reading of the paper's Fig. 4 matches: the "
      "paper's DLT then has a mean 3-D error of {r:fig4:linear_m34} mm on 21 test points, against the printed "
-     "1.8684 mm; read instead as the signed bias of the DLT fitted on the central points (notebook 05), the "
+     "1.8684 mm; read instead as the signed bias of the DLT fitted on the central points (appendix A1), the "
      "printed number matches no lens (that DLT's signed mean is {r:fig4:linear_central.signed_mean} mm)."),
     ("The central claim reproduces with a strong lens, and only partly with a typical one.",
      "On the paper's protocol (21 held-out test points, orders chosen by cross-validation, 30 seeds), with the "
@@ -83,7 +83,7 @@ STATEMENTS: list[tuple[str, str]] = [
      "{v:selection-90:in-sample/cv|" + _BETTER + "} cross-validation's ({r:selection-90:in-sample/cv;.3f})."),
     ("Every reconstructed point can carry an error bar, which holds where the model does and misses the lens's bias.",
      "Pixel noise propagated to first order through the linear model's and the paper's least-squares steps "
-     "(notebook 12) gives each reconstructed point a covariance. On a lens-free rig the paper's method's 95 % "
+     "(notebook 08) gives each reconstructed point a covariance. On a lens-free rig the paper's method's 95 % "
      "ellipsoids hold {r:unc-lens-0:paper.coverage95;.3f} of the true points, the linear model's "
      "{r:unc-lens-0:linear.coverage95;.3f} (1,000 draws). With the default lens they hold "
      "{r:unc-lens-1:paper.coverage95;.3f} and {r:unc-lens-1:linear.coverage95;.3f}: what the covariance misses is "
@@ -94,10 +94,10 @@ STATEMENTS: list[tuple[str, str]] = [
     ("The paper's published numbers are not self-consistent.",
      "Its focal lengths are (nearly) the row norms of its matrices, not their focal lengths, one entry of its "
      "left matrix is misprinted, its coefficient vectors fit no reading of eq. (7), and its Fig. 4 statistics "
-     "describe a bias that a least-squares DLT does not produce (notebook 05). Building the rig from the audited "
-     "values instead changes neither the ranking of the methods nor the orders chosen (05)."),
+     "describe a bias that a least-squares DLT does not produce (appendix A1). Building the rig from the audited "
+     "values instead changes neither the ranking of the methods nor the orders chosen (A1)."),
     ("The speed claim is half true.",
      "The per-camera fit at fixed orders is many times faster than `cv2.calibrateCamera`, but the 81-combination "
      "sweep that chooses its orders costs from a fraction of one OpenCV call to a few, growing with the number of "
-     "points (notebook 08 measures it on this machine; timings are not in the findings table)."),
+     "points (appendix A2 measures it on this machine; timings are not in the findings table)."),
 ]

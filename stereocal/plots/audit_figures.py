@@ -1,4 +1,4 @@
-"""Figures and tables of the audit of the paper's printed numbers (notebook 05)."""
+"""Figures and tables of the audit of the paper's printed numbers (appendix A1)."""
 
 from __future__ import annotations
 

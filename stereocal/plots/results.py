@@ -216,7 +216,7 @@ def plot_fig4_readings(table, *, paper_mean: float, paper_range: tuple[float, fl
     ax_b.axhline(paper_mean, color="k", ls="--", lw=1, label=f"paper: mean {paper_mean:g} mm")
     ax_b.axhline(0, color="k", lw=0.6)
     ax_b.set_ylabel("signed error per coordinate (mm)")
-    ax_b.set_title("B: the paper's 1.87 mm as a signed bias (notebook 05)")
+    ax_b.set_title("B: the paper's 1.87 mm as a signed bias (appendix A1)")
     for ax in (ax_a, ax_b):
         ax.set_xlabel("lens strength (x default distortion; < 0: pincushion)")
         ax.legend(fontsize=8)

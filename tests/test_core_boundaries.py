@@ -324,3 +324,69 @@ def test_unknown_method_names_are_refused_by_name(default_data):
     with pytest.raises(InputError) as info:
         solve_normal_terms(np.zeros((10, 1)), method="svd")
     assert str(info.value).startswith("method: expected one of ")
+
+
+def test_scalings_are_the_documented_affine_maps():
+    """"bbox": the points' bounding-box centre and half-ranges (a zero range becomes 1e-12, not a
+    division by zero); "raw": the identity; anything else is refused by name."""
+    uv = np.array([[100.0, 50.0], [700.0, 450.0], [300.0, 250.0]])
+    assert Scaling.make("bbox", uv=uv) == Scaling(400.0, 250.0, 300.0, 200.0)
+    assert Scaling.make("bbox", uv=np.array([[5.0, 1.0], [5.0, 3.0]])) == Scaling(5.0, 2.0, 1e-12, 1.0)
+    assert Scaling.make("raw") == Scaling(0.0, 0.0, 1.0, 1.0)
+    assert Scaling.make("image", (3026, 2166)) == Scaling(1513.0, 1083.0, 1513.0, 1083.0)
+    assert _message(lambda: Scaling.make("unit")) == "scaling: expected 'image', 'bbox' or 'raw', got 'unit'"
+
+
+def test_an_order_pair_that_could_not_be_fitted_says_which_axis_failed(camera_points):
+    """OrderFamily.camera of a failed pair names the pair and repeats the failing axis's reason,
+    u's or v's."""
+    world, image, size = camera_points
+    idx = np.linspace(0, len(world) - 1, 24).astype(int)
+    fam = fit_order_family(world[idx], image[idx], [2, 4], [2, 4], image_size=size, strict=False)
+    reason = "delta_u/delta_v: order 4 (tensor basis) has 25 coefficients but only 24 points to fit them"
+    for P, Q in ((4, 2), (2, 4)):
+        msg = str(pytest.raises(IllConditionedError, fam.camera, P, Q).value)
+        assert msg.startswith(f"orders: (P, Q) = ({P}, {Q}) could not be fitted: {reason}")
+    assert fam.camera(2, 2).iterations == 1
+
+
+def test_a_saved_polynomial_keeps_its_condition_and_accepts_any_positive_scale():
+    """to_dict writes every field under its name (the condition included); from_dict accepts a
+    scale below 1 (any positive su, sv) and refuses zero."""
+    from stereocal.polynomial import AxisPolynomial
+
+    poly = AxisPolynomial(1, "tensor", np.array([1.0, 2.0, 3.0, 4.0]), Scaling(0.0, 0.0, 0.5, 0.25), 12.5)
+    saved = poly.to_dict()
+    assert set(saved) == {"order", "basis", "exponents", "coef", "scaling", "condition"}
+    assert saved["condition"] == 12.5 and saved["exponents"] == [[0, 0], [1, 0], [0, 1], [1, 1]]
+    back = AxisPolynomial.from_dict(saved)
+    assert back.scaling == Scaling(0.0, 0.0, 0.5, 0.25) and np.array_equal(back.coef, poly.coef)
+    saved["scaling"]["sv"] = 0.0
+    assert "scaling: expected finite cu, cv and positive su, sv" in _message(lambda: AxisPolynomial.from_dict(saved))
+
+
+def test_the_normal_equations_solve_both_formulations_scaled_to_unit_m3(camera_points):
+    """DLTNormalEquations.solve: by default the normalised DLT, scaled to |m3| = 1; with m34, the
+    paper's scale m34 = 1 and fit_dlt's m34 solution."""
+    from stereocal.linear import dlt_normal_equations
+
+    world, image, _ = camera_points
+    eq = dlt_normal_equations(world, image[None])
+    default, normalized, m34 = eq.solve()[0], eq.solve("normalized")[0], eq.solve("m34")[0]
+    assert np.array_equal(default, normalized)
+    assert abs(np.linalg.norm(normalized[2, :3]) - 1) < 1e-12 and abs(abs(m34[2, 3]) - 1) < 1e-12
+    want = fit_dlt(world, image, formulation="m34")
+    assert np.abs(m34 - want).max() < 1e-6 * np.abs(want).max()
+
+
+def test_the_inverse_with_two_scalings_round_trips():
+    """delta_u and delta_v in different scalings take the per-polynomial path of the correction and
+    its Jacobian; the inverse still returns the observed pixels."""
+    from stereocal.polynomial import AxisPolynomial, ErrorModel
+
+    du = AxisPolynomial(1, "tensor", np.array([3.0, 20.0, -10.0, 5.0]), Scaling(1500.0, 1000.0, 1500.0, 1000.0), 1.0)
+    dv = AxisPolynomial(1, "tensor", np.array([-2.0, 8.0, 15.0, -4.0]), Scaling(0.0, 0.0, 3000.0, 2000.0), 1.0)
+    model = ErrorModel(du, dv)
+    u0 = np.random.default_rng(16).uniform([0, 0], [3000, 2000], size=(40, 2))
+    back, ok = model.invert(model.correct(u0))
+    assert ok.all() and np.abs(back - u0).max() < 1e-8

@@ -175,16 +175,17 @@ def test_the_single_ray_guard_refuses_just_below_its_threshold_and_accepts_just_
 
 
 def test_step_1_grows_the_central_points_until_they_are_conditioned(scene):
-    """Mistake caught: MIN_CENTRAL_CONDITIONING 1e-2 -> 1e-4. On the default rig the paper's 21 points
+    """On the default rig the paper's 21 points
     nearest the image centre are too clustered (their normalised DLT's inverse condition, computed here
     by dlt_conditioning on the 21 nearest by distance, is below 1e-2), so step 1 takes more; the set it
     takes reaches the threshold."""
     d, world, uv = scene
+    t = 1e-2  # the documented threshold, written out (not read from the module under test)
     nearest = np.argsort(np.linalg.norm(uv - np.array(SIZE) / 2, axis=1), kind="stable")[:21]
-    assert dlt_conditioning(world[nearest], uv[nearest]) < MIN_CENTRAL_CONDITIONING
+    assert dlt_conditioning(world[nearest], uv[nearest]) < t
     cam = fit_paper_camera(world, uv, image_size=SIZE, orders=(2, 2))
     assert len(cam.central) > 21
-    assert dlt_conditioning(world[cam.central], uv[cam.central]) >= MIN_CENTRAL_CONDITIONING
+    assert dlt_conditioning(world[cam.central], uv[cam.central]) >= t
 
 
 # --- the iterated variant converges ---------------------------------------------------------------
@@ -761,7 +762,8 @@ def test_refit_dlt_defaults_to_the_normalised_dlt(scene):
 
 
 def test_a_left_out_point_s_companions_are_completed_as_step_1_would(scene):
-    """Fourteen central points on one face of the block near an edge, and one on the next face, moved by
+    """Mistake caught: MIN_CENTRAL_CONDITIONING 1e-2 -> 1e-4 (the completion would stop at fewer points).
+    Fourteen central points on one face of the block near an edge, and one on the next face, moved by
     360 px. Without that point the others are coplanar, so the test completes them with the points
     nearest the central pixels' centroid, adding 1, 2, 4, 8, ... of them until the normalised DLT's
     inverse condition reaches 1e-2. The median residual without it is recomputed here that way,

@@ -284,17 +284,12 @@ def central_points(image: np.ndarray, n: int, center, world: np.ndarray | None =
       too small to fix a camera for the whole rig, however well spread they are
       at their own scale.
 
-    The count is found by doubling it until it passes (or reaches every point)
-    and then searching between the last failing count and that one: one by one
-    over a range of up to 32 counts, so that the result is the smallest count
-    that passes there (the conditioning is not monotone in the count); by
-    bisection down to such a range over a longer one, so that a dense set needs
-    a few dozen DLT conditionings, not one per added point. Bisection finds a
-    count that passes, the one below it failing, which need not be the smallest
-    that passes (``stereocal.reference.central_points`` tries every count; the
-    two agree at the image centres of the study's data sets). The number
-    actually used is the length of the result (every point if no count tried
-    passes).
+    The count doubles until it passes (or reaches every point); between the last
+    failing count and that one, up to 32 counts are tried one by one (the
+    conditioning is not monotone in the count), a longer range is bisected down
+    to that: a passing count above a failing one, not always the smallest
+    (``stereocal.reference.central_points`` tries every count; the two agree at
+    the study's image centres). Every point if no count tried passes.
     """
     return _central_search(image, n, center, world, min_conditioning=min_conditioning,
                            min_rig_conditioning=min_rig_conditioning)[0]

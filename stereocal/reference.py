@@ -28,7 +28,7 @@ import numpy as np
 from .correction import check_calibration_points, effective_n_central
 from .validation import as_image_size, as_points, check_same_length
 
-__all__ = ["hartley_similarity", "dlt_design", "dlt_m34", "dlt_normalized", "fit_linear", "central_points",
+__all__ = ["hartley_similarity", "dlt_design", "dlt_m34", "dlt_normalized", "fit_linear", "inverse_condition", "central_points",
            "imaging_error", "monomials", "polynomial_design", "fit_polynomial", "correct", "ReferenceCamera",
            "calibrate_camera", "triangulate", "reconstruct"]
 
@@ -100,9 +100,13 @@ def fit_linear(world: np.ndarray, image: np.ndarray, formulation: str = "m34") -
     return {"m34": dlt_m34, "normalized": dlt_normalized}[formulation](world, image)
 
 
-def _inverse_condition(world: np.ndarray, image: np.ndarray, Tw: np.ndarray, Ti: np.ndarray) -> float:
-    """``sigma_11 / sigma_1`` of the DLT system normalised by ``(Tw, Ti)``: near zero when the points
-    do not fix M (a plane, a plane and a line). The 12th singular value is the fit's residual."""
+def inverse_condition(world: np.ndarray, image: np.ndarray, Tw: np.ndarray | None = None,
+                      Ti: np.ndarray | None = None) -> float:
+    """``sigma_11 / sigma_1`` of the DLT system normalised by ``(Tw, Ti)`` (default: the points' own
+    similarities): near zero when the points do not fix M (a plane, a plane and a line). The 12th
+    singular value is the fit's residual."""
+    Tw = hartley_similarity(world) if Tw is None else Tw
+    Ti = hartley_similarity(image) if Ti is None else Ti
     s = np.linalg.svd(dlt_design(_apply(Tw, world), _apply(Ti, image)), compute_uv=False)
     return s[10] / s[0]
 
@@ -128,8 +132,7 @@ def central_points(world: np.ndarray, image: np.ndarray, n: int, centre, *, min_
     for k in range(n, len(order)):
         idx = np.sort(order[:k])
         W, U = world[idx], image[idx]
-        if (_inverse_condition(W, U, hartley_similarity(W), hartley_similarity(U)) >= min_own
-                and _inverse_condition(W, U, Tw_all, Ti_all) >= min_rig):
+        if inverse_condition(W, U) >= min_own and inverse_condition(W, U, Tw_all, Ti_all) >= min_rig:
             return idx
     return np.sort(order)
 

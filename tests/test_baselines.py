@@ -18,7 +18,8 @@ from stereocal.linear import decompose_projection, fit_dlt
 from stereocal.methods import RigModel, fit_method
 from stereocal.scene import PAPER_IMAGE_SIZE, paper_rig
 
-from helpers import camera_and_points, plain_normalised_dlt, random_camera, world_cloud
+from helpers import camera_and_points, random_camera, world_cloud
+from stereocal.reference import dlt_normalized
 
 MYPTV_POINTS = Path(__file__).resolve().parents[1] / "data" / "real" / "myptv_example" / "points.csv"
 
@@ -388,11 +389,11 @@ def test_opencv_never_ends_above_the_dlt_on_myptv(myptv, camera, model):
     fit = fit_opencv_camera(world, uv, image_size=(1280, 1024), model=model)
     K = decompose_projection(fit_dlt(world, uv), method="rq").K
     assert fit.dlt_skew_deg == pytest.approx(math.degrees(math.atan(K[0, 1] / K[0, 0])), rel=1e-12)
-    # The same skew from a normalised DLT written out here (H&Z Sec. 4.4) and the angle theta between
+    # The same skew from the normalised DLT written out in stereocal.reference (H&Z Sec. 4.4) and the angle theta between
     # the image axes, cos(theta) = -(m1 x m3).(m2 x m3) / (|m1 x m3| |m2 x m3|) (H&Z eq. 6.10 gives
     # K[0, 1] = -alpha cot(theta), so atan(K[0, 1] / K[0, 0]) = theta - 90 deg); the two DLTs solve one
     # problem, so they agree to round-off amplified by its conditioning (1e-9 deg, measured 1e-13)
-    M = plain_normalised_dlt(world, uv)
+    M = dlt_normalized(world, uv)
     c1, c2 = np.cross(M[0, :3], M[2, :3]), np.cross(M[1, :3], M[2, :3])
     theta = math.degrees(math.acos(-(c1 @ c2) / (np.linalg.norm(c1) * np.linalg.norm(c2))))
     assert fit.dlt_skew_deg == pytest.approx(theta - 90.0, abs=1e-9)

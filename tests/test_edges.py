@@ -19,7 +19,7 @@ from stereocal.linear import fit_dlt, normalize_projection
 from stereocal.triangulation import triangulate
 from stereocal.validation import check_not_coplanar
 
-from helpers import plain_inverse_condition
+from stereocal.reference import inverse_condition
 
 SIZE = (1600, 1200)
 CX, CY = 800.0, 600.0
@@ -181,7 +181,7 @@ def test_nearly_coplanar_points_are_refused_or_fitted_to_their_conditioning(case
             fit_dlt(world, uv)
         return
     M = normalize_projection(fit_dlt(world, uv))
-    cond = 1.0 / plain_inverse_condition(world, uv)
+    cond = 1.0 / inverse_condition(world, uv)
     truth = normalize_projection(cam.M)
     assert np.abs(M - truth).max() <= 1e3 * EPS * cond * np.abs(truth).max()
     assert cond < 1e3 / flatness  # the conditioning is the flatness's, not worse
@@ -255,7 +255,7 @@ def test_wide_focal_range_dlt_is_exact_to_its_conditioning_and_m34_refuses_a_nea
     cam, world, uv, rho = case
     truth = normalize_projection(cam.M)
     M = normalize_projection(fit_dlt(world, uv))
-    assert np.abs(M - truth).max() <= 1e3 * EPS / plain_inverse_condition(world, uv) * np.abs(truth).max()
+    assert np.abs(M - truth).max() <= 1e3 * EPS / inverse_condition(world, uv) * np.abs(truth).max()
     if rho < 1e-2:  # linear.MIN_ORIGIN_DEPTH
         with pytest.raises(IllConditionedError, match="focal plane"):
             fit_dlt(world, uv, formulation="m34")

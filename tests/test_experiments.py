@@ -7,7 +7,7 @@ from stereocal.experiments import (evaluate_methods, extrapolation_split, off_su
                                    scan, scenario_with, selection_bias, summarise_scan)
 from stereocal.scene import Scenario, generate
 
-from helpers import plain_central_points, plain_m34_dlt, plain_triangulate
+from stereocal import reference
 
 
 @pytest.fixture(scope="module")
@@ -95,9 +95,9 @@ def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_a_plain_nu
     3-D distance of the m34 DLT and reading B the signed mean error of the central-point DLT.
 
     The expected values are computed here without the package's fitting or triangulation: eq. (5)
-    by numpy.linalg.lstsq (:func:`helpers.plain_m34_dlt`), the central points by brute force
-    (:func:`helpers.plain_central_points`) and eq. (9) by one SVD per point
-    (:func:`helpers.plain_triangulate`).
+    by numpy.linalg.lstsq (:func:`stereocal.reference.dlt_m34`), the central points one count at a
+    time (:func:`stereocal.reference.central_points`) and eq. (9) by one SVD per point
+    (:func:`stereocal.reference.triangulate`).
     """
     from stereocal.correction import MIN_CENTRAL_CONDITIONING, MIN_CENTRAL_RIG_CONDITIONING
     from stereocal.experiments import fig4_readings, scenario_with
@@ -110,13 +110,14 @@ def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_a_plain_nu
     data = generate(scenario_with(base, "lens", 0.5))
     cal, test = data.calibration, data.test
     centre = np.array(data.scenario.image_size) / 2.0
-    all_points = [plain_m34_dlt(cal.world, uv) for uv in (cal.left, cal.right)]
+    all_points = [reference.dlt_m34(cal.world, uv) for uv in (cal.left, cal.right)]
     central = []
     for uv in (cal.left, cal.right):
-        idx = plain_central_points(cal.world, uv, centre, 21, MIN_CENTRAL_CONDITIONING, MIN_CENTRAL_RIG_CONDITIONING)
-        central.append(plain_m34_dlt(cal.world[idx], uv[idx]))
-    error_a = plain_triangulate(all_points, [test.left, test.right]) - test.world
-    error_b = plain_triangulate(central, [test.left, test.right]) - test.world
+        idx = reference.central_points(cal.world, uv, 21, centre, min_own=MIN_CENTRAL_CONDITIONING,
+                                       min_rig=MIN_CENTRAL_RIG_CONDITIONING)
+        central.append(reference.dlt_m34(cal.world[idx], uv[idx]))
+    error_a = reference.triangulate(all_points, [test.left, test.right]) - test.world
+    error_b = reference.triangulate(central, [test.left, test.right]) - test.world
     # the m34 systems have condition numbers ~1e6 and the triangulation ~1e3: the package and the
     # plain solvers agree to ~1e-9 relative (measured 2e-13); the readings are means, as accurate
     assert row["A: mean 3-D distance, m34 DLT (mm)"] == pytest.approx(np.linalg.norm(error_a, axis=1).mean(), rel=1e-9)

@@ -11,7 +11,7 @@ from stereocal.io import read_points_csv
 from stereocal.methods import MirroredCamera, RigModel, camera_from_dict, fit_method
 from stereocal.points import MultiViewPoints
 
-from helpers import plain_central_points, plain_m34_dlt
+from stereocal import reference
 
 REAL = Path(__file__).resolve().parents[1] / "data" / "real"
 SIZE = (3026, 2166)
@@ -89,7 +89,7 @@ def test_the_oracle_needs_one_true_camera_per_camera(default_data):
 def test_the_linear_model_on_the_central_points_is_the_dlt_of_those_points(default_data):
     """``n_central`` fits the DLT on the central points of each camera (step 1 of the paper).
 
-    The expected points are found by brute force (:func:`helpers.plain_central_points`): sorted
+    The expected points are found one count at a time (:func:`stereocal.reference.central_points`): sorted
     by squared pixel distance to the image centre, the nearest k for the smallest k >= 21 whose
     normalised DLT system, written out in NumPy, passes the package's two documented conditioning
     thresholds; the expected M is eq. (5) solved by numpy.linalg.lstsq on them.
@@ -102,12 +102,12 @@ def test_the_linear_model_on_the_central_points_is_the_dlt_of_those_points(defau
     everything = fit_method("linear", cal, image_size=SIZE, formulation="m34")
     counts = []
     for cam, uv, full in zip(model.cameras, (cal.left, cal.right), everything.cameras):
-        idx = plain_central_points(cal.world, uv, np.array(SIZE) / 2.0, 21, MIN_CENTRAL_CONDITIONING,
-                                   MIN_CENTRAL_RIG_CONDITIONING)
+        idx = reference.central_points(cal.world, uv, 21, np.array(SIZE) / 2.0, min_own=MIN_CENTRAL_CONDITIONING,
+                                       min_rig=MIN_CENTRAL_RIG_CONDITIONING)
         counts.append(len(idx))
         # the raw m34 system has a condition number of ~1.3e6 here (dlt_condition_numbers): any two
         # least-squares solutions of it agree to ~eps * 1e6 = 2e-10 relative (measured: bit for bit)
-        expected = normalize_projection(plain_m34_dlt(cal.world[idx], uv[idx]))
+        expected = normalize_projection(reference.dlt_m34(cal.world[idx], uv[idx]))
         np.testing.assert_allclose(normalize_projection(cam.M), expected, rtol=0, atol=1e-9 * np.abs(expected).max())
         assert not np.allclose(normalize_projection(cam.M), normalize_projection(full.M), rtol=1e-3)
     # the 21 nearest points alone are ill-posed in both cameras (they lie near one face): points were added

@@ -8,7 +8,7 @@ from stereocal.evaluation import outlier_threshold, paired_bootstrap
 from stereocal.io import read_points_csv
 from stereocal.real import REAL_DATA_SETS, bootstrap_table, comparison, level_splits
 
-from helpers import plain_normalised_dlt, plain_project
+from stereocal.reference import dlt_normalized, imaging_error
 
 
 @pytest.mark.parametrize("key, n_points, n_cameras", [("bailus", 26, 2), ("bailus_dense", 211, 2), ("myptv", 433, 3),
@@ -30,7 +30,7 @@ def test_calibrate_reports_the_default_methods_on_real_data(path, size, capsys):
     """The report's table on real data, checked against what the data file and plain NumPy give:
     the point and camera counts, the points with an error (seen by two cameras, or by the one
     camera), the linear model's in-sample reprojection RMS of each camera (a normalised DLT of
-    that camera's points, :func:`helpers.plain_normalised_dlt`), and mean <= rms <= max."""
+    that camera's points, :func:`stereocal.reference.dlt_normalized`), and mean <= rms <= max."""
     file = REAL_DATA_SETS["bailus"].path("x").parents[1] / path
     pts = read_points_csv(file)
     assert main(["calibrate", str(file), "--image-size", *size.split(), "--folds", "3"]) == 0
@@ -54,7 +54,7 @@ def test_calibrate_reports_the_default_methods_on_real_data(path, size, capsys):
     for c in range(pts.n_cameras):
         visible = np.isfinite(pts.pixels[c]).all(axis=1)
         world, uv = pts.world[visible], pts.pixels[c][visible]
-        residual = plain_project(plain_normalised_dlt(world, uv), world) - uv
+        residual = imaging_error(dlt_normalized(world, uv), world, uv)
         expected = np.sqrt(np.mean(np.sum(residual**2, axis=1)))
         assert float(rows["linear"][7 + c]) == pytest.approx(expected, abs=5e-4), c  # printed to 3 decimals
 

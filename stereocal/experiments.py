@@ -16,12 +16,13 @@ import pandas as pd
 
 from .methods import fit_method
 from .scene import Scenario, SyntheticStereo, cube_points, generate, observe_points, visible_mask
+from .errors import InputError
 from .evaluation import error_statistics
 
 __all__ = ["MethodSpec", "DEFAULT_SPECS", "normalise_methods", "evaluate_methods",
            "scenario_with", "scan", "summarise_scan", "fit_methods", "scan_options", "extrapolation_split",
            "off_surface_split", "scan_transform",
-           "selection_bias", "summarise_selection_bias", "fig4_readings", "propagation_monte_carlo",
+           "selection_bias", "summarise_selection_bias", "fig4_readings", "fig4_lens_match", "propagation_monte_carlo",
            "trust_map"]
 
 #: label -> (method name, options)
@@ -210,6 +211,35 @@ def fig4_readings(factors: Sequence[float], *, base: Scenario = Scenario(n_test=
                      "A: normalised DLT (mm)": a_norm, "B: signed mean, central DLT (mm)": b,
                      "B: share too large": share, "B: 5th percentile (mm)": p5, "B: 95th percentile (mm)": p95})
     return pd.DataFrame(rows).set_index("lens factor")
+
+
+def fig4_lens_match(readings: pd.DataFrame, *, mean: float, low: float, high: float,
+                    tolerance: float = 0.5) -> dict:
+    """Which lens strength matches the paper's linear numbers under each reading of Fig. 4?
+
+    ``readings`` is :func:`fig4_readings`'s table; ``mean``, ``low`` and ``high`` are the
+    paper's printed linear mean and range (1.8684 mm, 0 to 3 mm). Reading A: the lens factor
+    at which the m34 DLT's mean 3-D distance equals ``mean``, interpolated linearly between
+    the factors at and above zero (where it grows with the lens). Reading B: the factors whose
+    signed mean is within ``tolerance`` of ``mean`` and whose 5th to 95th percentile range lies
+    within ``tolerance`` of ``low`` to ``high``. Also the values at the default lens (1.0), the
+    typical lens (0.2) and the perfect lens (0), and the narrowest percentile range.
+    """
+    a = readings.loc[0.0:, "A: mean 3-D distance, m34 DLT (mm)"]
+    if len(a) < 2 or not np.all(np.diff(a.to_numpy()) > 0):
+        raise InputError("fig4_lens_match: reading A must grow with the lens over at least two factors >= 0")
+    b = readings["B: signed mean, central DLT (mm)"]
+    lo, hi = readings["B: 5th percentile (mm)"], readings["B: 95th percentile (mm)"]
+    match_b = readings.index[((b - mean).abs() < tolerance) & (lo > low - tolerance) & (hi < high + tolerance)]
+    width = hi - lo
+    return {"factor_a": float(np.interp(mean, a.to_numpy(), a.index.to_numpy())),
+            "a_default": float(a.loc[1.0]), "a_normalised_default": float(readings.loc[1.0, "A: normalised DLT (mm)"]),
+            "a_typical": float(a.loc[0.2]),
+            "match_b": "no lens strength" if match_b.empty else "the lens strengths " + ", ".join(f"{f:g}" for f in match_b),
+            "b_default": float(b.loc[1.0]), "share_default": float(readings.loc[1.0, "B: share too large"]),
+            "low_default": float(lo.loc[1.0]), "high_default": float(hi.loc[1.0]),
+            "narrowest": float(width.idxmin()), "narrowest_width": float(width.min()),
+            "low_perfect": float(lo.loc[0.0]), "high_perfect": float(hi.loc[0.0])}
 
 
 def selection_bias(seeds: Sequence[int], *, base: Scenario = Scenario(n_test=0),

@@ -1,6 +1,7 @@
 """The study-level loops, and the study's headline numbers on the default scenario."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from stereocal.experiments import (evaluate_methods, extrapolation_split, off_surface_split,
@@ -124,3 +125,31 @@ def test_fig4_readings_are_exact_without_lens_or_noise_and_agree_with_a_plain_nu
     assert row["B: signed mean, central DLT (mm)"] == pytest.approx(error_b.mean(), rel=1e-9)
     assert row["B: share too large"] == pytest.approx((error_b > 0).mean(), abs=1e-12)
     assert row["B: 5th percentile (mm)"] == pytest.approx(np.percentile(error_b, 5), rel=1e-9)
+
+
+def test_the_lens_match_inverts_reading_a_and_filters_reading_b_by_its_definition():
+    """Reading A linear in the factor (2 mm per unit) is inverted exactly: mean 1.3 mm at 0.65;
+    reading B keeps only the factors within 0.5 mm of the mean and of both ends of the range."""
+    from stereocal.errors import InputError
+    from stereocal.experiments import fig4_lens_match
+
+    factors = [-0.3, 0.0, 0.2, 0.6, 1.0]
+    table = pd.DataFrame({
+        "lens factor": factors,
+        "A: mean 3-D distance, m34 DLT (mm)": [9.0] + [2.0 * f + 0.01 for f in factors[1:]],
+        "A: normalised DLT (mm)": [0.0, 0.0, 0.0, 0.0, 1.9],
+        "B: signed mean, central DLT (mm)": [1.3, 1.0, 1.7, 1.81, 1.8],     # |b - 1.3| < 0.5: all but 0.6 and 1.0
+        "B: share too large": [0.5, 0.4, 0.6, 0.7, 0.8],
+        "B: 5th percentile (mm)": [-0.4, -0.6, -0.4, -0.4, -0.3],          # > -0.5: all but 0.0
+        "B: 95th percentile (mm)": [3.4, 3.0, 3.6, 3.0, 3.0],              # < 3.5: all but 0.2
+    }).set_index("lens factor")
+    m = fig4_lens_match(table, mean=1.3, low=0.0, high=3.0)
+    assert m["factor_a"] == pytest.approx((1.3 - 0.01) / 2.0, abs=1e-12)   # the -0.3 row is not used
+    assert m["match_b"] == "the lens strengths -0.3"
+    assert (m["a_default"], m["a_normalised_default"], m["a_typical"]) == (2.01, 1.9, pytest.approx(0.41))
+    assert (m["low_default"], m["high_default"], m["low_perfect"], m["high_perfect"]) == (-0.3, 3.0, -0.6, 3.0)
+    assert m["narrowest"] == 1.0 and m["narrowest_width"] == pytest.approx(3.3)
+    assert fig4_lens_match(table, mean=1.3, low=0.0, high=3.0, tolerance=0.01)["match_b"] == "no lens strength"
+    table.loc[0.6, "A: mean 3-D distance, m34 DLT (mm)"] = 0.0   # not growing: no inverse
+    with pytest.raises(InputError, match="must grow with the lens"):
+        fig4_lens_match(table, mean=1.3, low=0.0, high=3.0)

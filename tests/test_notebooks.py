@@ -52,3 +52,18 @@ def test_notebook_opens_with_goals_prerequisites_and_time(path):
     first = nbformat.read(path, as_version=4).cells[0].source
     assert "**Learning goals.**" in first and "**Prerequisites.**" in first, path.name
     assert re.search(r"\*\*Time\.\*\* About \d+ minutes", first), path.name
+
+
+def test_the_solutions_and_the_collection_restate_each_exercise_as_its_notebook_states_it():
+    """tools/exercises.py: the study notebook's "## Exercises" cell is the one source; the solution
+    notebooks and notebooks/solutions/EXERCISES.md copy it word for word (`--write` rewrites them)."""
+    import sys
+
+    sys.path.insert(0, str(FOLDER.parent / "tools"))
+    import exercises
+
+    assert exercises.problems() == []
+    first = exercises.exercises(FOLDER / "04_fig4.ipynb")
+    assert sorted(first) == [1, 2, 3, 4] and first[4].startswith("4. **One Fig. 4 point by hand.**")
+    assert exercises.from_solutions("[DLT](GLOSSARY.md#dlt), [02](02_linear_fit.ipynb), [w](https://x.org/a)") == \
+        "[DLT](../GLOSSARY.md#dlt), [02](../02_linear_fit.ipynb), [w](https://x.org/a)"

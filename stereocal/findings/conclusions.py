@@ -22,47 +22,31 @@ _SHORT = "better|worse|indistinguishable"
 #: Per notebook (its file name without ``.ipynb``), the bullets of its conclusion.
 CONCLUSIONS: dict[str, list[str]] = {
     "04_fig4": [
-        "- The central claim, corrected better than linear and than Tsai without non-linear optimisation: with the "
-        "strong lens, over 30 seeds, the paper's method's error is {r:fig4:paper/linear_m34} times its DLT's "
+        "- With the strong lens, over 30 seeds, the paper's method's error is {r:fig4:paper/linear_m34} times its DLT's "
         "({v:fig4:paper/linear_m34|" + _SHORT + "}) and {r:fig4:paper/tsai} times Tsai's "
-        "({v:fig4:paper/tsai|" + _SHORT + "}). With the typical "
-        "lens it is {r:fig4-typical:paper/linear_m34} times the DLT's ({v:fig4-typical:paper/linear_m34|" + _SHORT
+        "({v:fig4:paper/tsai|" + _SHORT + "}), without non-linear optimisation. With the typical lens it is "
+        "{r:fig4-typical:paper/linear_m34} times the DLT's ({v:fig4-typical:paper/linear_m34|" + _SHORT
         + "}) and {r:fig4-typical:paper/tsai} times Tsai's: Tsai's two-step method is "
-        "{v:fig4-typical:paper/tsai|worse than|better than|indistinguishable from} the paper's method there. The strong "
-        "lens decides how much the correction gains, and whether it beats Tsai.",
-        "- The corrected range within +-1 mm: {w:corrected_range} with the cross-validated orders "
-        "({w:cv_orders}), {w:printed_range} with the printed ones on this seed; "
+        "{v:fig4-typical:paper/tsai|worse than|better than|indistinguishable from} the paper's method there.",
+        "- The corrected range within +-1 mm {w:corrected_range} with the cross-validated orders "
+        "({w:cv_orders}) and {w:printed_range} with the printed ones on this seed; "
         "over 30 seeds the printed orders give {r:fig4:paper_printed/paper} times the error.",
-        "- The linear model's description, read as a distance (A): mean {w:linear_mean} "
-        "(by the choice of lens: no test), 'mostly too large' {w:linear_too_large}, range "
-        "{w:linear_range}. Read as a signed bias of the central-point DLT (B): mean "
-        "{w:central_mean}, 'mostly too large' "
-        "{w:central_too_large}, range {w:central_range}.",
-        "- The corrected mean of -0.546 um: {w:corrected_mean} only in the sense that this run's mean, "
-        "{w:signed_mean;.3f} mm, lies within two standard errors ({w:se_of_mean;.3f} mm "
-        "each) of it; no sample of {w:n_coordinates} coordinates resolves a micrometre, and "
-        "over 30 seeds of them the mean is {r:fig4:paper.signed_mean;.3f} mm.",
+        "- The linear model's description: under reading A the mean {w:linear_mean} (by the choice of lens: no "
+        "test), 'mostly too large' {w:linear_too_large} and the range {w:linear_range}; under reading B the mean {w:central_mean}, "
+        "'mostly too large' {w:central_too_large} and the range {w:central_range}.",
+        "- The corrected mean of -0.546 um {w:corrected_mean} only in that this run's mean, "
+        "{w:signed_mean;.3f} mm, lies within two standard errors ({w:se_of_mean;.3f} mm) of it; "
+        "no sample of {w:n_coordinates} coordinates resolves a micrometre (over 30 seeds: "
+        "{r:fig4:paper.signed_mean;.3f} mm).",
     ],
     "05_where_it_works": [
-        "- **Noise.** OpenCV tracks the oracle at every noise level. The paper's method has a floor of its own without "
-        "noise ({e:noise-0:paper;.3f} mm) and is {r:noise-0.1:paper/oracle} times the oracle at 0.1 px and "
-        "{r:noise-1:paper/oracle} at 1 px; at 1 px it is {v:noise-1:paper/tsai|" + _BETTER + "} Tsai.",
-        "- **Lens.** The gain is the lens: the paper's method's error is {r:lens-0:paper/linear} times the linear model's "
-        "with a perfect lens, {r:lens-0.2:paper/linear} with a typical one and {r:lens-1:paper/linear} with the default.",
-        "- **Central points.** The paper's 21 are too few on this rig: 50 give {r:lens-1:paper_n50/paper} times their "
-        "error, and 100 are {v:lens-1:paper_n100/paper_n50|" + _BETTER + "} 50; every point "
-        "is worse again.",
-        "- **Basis and scaling.** At equal order the tensor basis is better than the total-degree one; scaling does not "
-        "change the model, only whether the least squares can be solved, and raw pixel powers cannot be from order 2 "
-        "(tensor) and degrade at order 4 (total degree).",
-        "- **Extrapolation.** The refit returns the first step's camera (it moves M by {e:lens-1:paper.refit_change;.1e}), "
-        "whose centre is {r:lens-1:paper.centre_error_initial;.1f} mm from the truth; the correction is a warp onto its "
-        "image, right only on the surfaces it was fitted on. Relative to the linear model its error grows from "
-        "{r:lens-1:paper/linear} on the faces to {r:off-20:paper/linear} at 20 mm and {r:off-40:paper/linear} at 40 mm "
-        "({v:off-40:paper/linear|" + _BETTER + "} it), while OpenCV stays at "
-        "{r:off-40:opencv/oracle;.3f} times the floor. In the image, calibrated within 100 mm of the corner, both degrade: "
-        "the paper's method is {v:extent-100:paper/opencv|" + _BETTER + "} OpenCV "
-        "({r:extent-100:paper/opencv}), and OpenCV is {r:extent-100:opencv/oracle} times the floor.",
+        "- The paper's method needs a strong lens and little noise: at 1 px of noise it is "
+        "{v:noise-1:paper/tsai|" + _BETTER + "} Tsai.",
+        "- It does not extrapolate, because its camera is the first step's. Relative to the linear model its error grows "
+        "to {r:off-20:paper/linear} at 20 mm off the faces and {r:off-40:paper/linear} at 40 mm "
+        "({v:off-40:paper/linear|" + _BETTER + "} it), while OpenCV stays at {r:off-40:opencv/oracle;.3f} times the "
+        "floor. Calibrated within 100 mm of the block's corner, it is {v:extent-100:paper/opencv|" + _BETTER + "} "
+        "OpenCV ({r:extent-100:paper/opencv}), and OpenCV is {r:extent-100:opencv/oracle} times the floor.",
     ],
     "07_real_data": [
         "- Against the linear model, the paper's method: bailus {r:real-bailus:paper/linear}, bailus_dense "

@@ -249,24 +249,30 @@ def calibrate_camera(world, image, image_size, orders=(3, 2), *, formulation: st
     return ReferenceCamera(M, M_initial, central, a, b, (P, Q), image_size, basis)
 
 
-def triangulate(Ms, pixels) -> np.ndarray:
-    """Eq. (9): each point from its (corrected) pixels in two or more cameras, by SVD.
+def triangulate(Ms, pixels, *, homogeneous: bool = True) -> np.ndarray:
+    """Eq. (9): each point from its (corrected) pixels in two or more cameras.
 
     Eliminating ``Zc = m3 . Xh`` from ``Zc (u, v, 1) = M Xh`` leaves two equations per camera,
-    ``(u m3 - m1) . Xh = 0`` and ``(v m3 - m2) . Xh = 0``; their unit least-squares solution is
-    the last right singular vector (H&Z Sec. 12.2). Each M is first scaled to ``|m3| = 1``, so that
-    every camera's equations weigh its pixel error times the depth alike, whatever scale its fit
-    returned. NaN pixels: that camera does not see the point; fewer than two cameras give NaN.
+    ``(u m3 - m1) . Xh = 0`` and ``(v m3 - m2) . Xh = 0``. Homogeneously (the default) their unit
+    least-squares solution is the last right singular vector (H&Z Sec. 12.2); inhomogeneously
+    (``homogeneous=False``, eq. 9 as the paper writes it) the fourth column moves to the right-hand
+    side and ``lstsq`` solves for X, Y, Z. Each M is first scaled to ``|m3| = 1``, so that every
+    camera's equations weigh its pixel error times the depth alike, whatever scale its fit returned.
+    NaN pixels: that camera does not see the point; fewer than two cameras give NaN.
     """
     Ms = [M / np.linalg.norm(M[2, :3]) for M in Ms]
     pixels = [np.asarray(p, dtype=float) for p in pixels]
     out = np.full((len(pixels[0]), 3), np.nan)
     for j in range(len(out)):
-        rows = [r for M, p in zip(Ms, pixels) if not np.isnan(p[j]).any()
-                for r in (p[j, 0] * M[2] - M[0], p[j, 1] * M[2] - M[1])]
-        if len(rows) >= 4:
-            Xh = np.linalg.svd(np.array(rows))[2][-1]
+        A = np.array([r for M, p in zip(Ms, pixels) if not np.isnan(p[j]).any()
+                      for r in (p[j, 0] * M[2] - M[0], p[j, 1] * M[2] - M[1])]).reshape(-1, 4)
+        if len(A) < 4:
+            continue
+        if homogeneous:
+            Xh = np.linalg.svd(A)[2][-1]
             out[j] = Xh[:3] / Xh[3]
+        else:
+            out[j] = np.linalg.lstsq(A[:, :3], -A[:, 3], rcond=None)[0]
     return out
 
 

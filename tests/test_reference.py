@@ -193,3 +193,29 @@ def test_reference_recovers_a_pinhole_rig_exactly(formulation, pinhole_data):
         assert np.abs(camera.correct(image) - image).max() <= RTOL * np.abs(image).max()
     X = ref.reconstruct(cameras, d.test.pixels)
     assert relative(X, d.test.world) <= RTOL
+
+
+@pytest.mark.parametrize("homogeneous", [True, False])
+def test_both_forms_of_eq_9_recover_exact_rays_and_match_independent_solvers(homogeneous, pinhole_data, default_data):
+    """Exact pixels of the true cameras give the true points in either form (round-off only). On
+    noisy pixels the homogeneous form is OpenCV's ``triangulatePoints`` (the same SVD of the same
+    rows, once both M are scaled to |m3| = 1) and the inhomogeneous form the package's
+    ``method="inhomogeneous"``; the two forms then differ by far more than round-off (noise makes
+    them different estimators), which the last check makes sure the test can see."""
+    import cv2
+    from stereocal.triangulation import triangulate
+
+    Ms = [pinhole_data.left.M * 7.0, pinhole_data.right.M / 3.0]   # any scale: the function rescales
+    X = ref.triangulate(Ms, pinhole_data.test.pixels, homogeneous=homogeneous)
+    assert relative(X, pinhole_data.test.world) <= RTOL
+    d = default_data
+    Ms = [cam.M / np.linalg.norm(cam.M[2, :3]) for cam in (d.left, d.right)]
+    X = ref.triangulate(Ms, [d.test.left, d.test.right], homogeneous=homogeneous)
+    if homogeneous:
+        Xh = cv2.triangulatePoints(Ms[0], Ms[1], d.test.left.T.copy(), d.test.right.T.copy())
+        expected = (Xh[:3] / Xh[3]).T
+    else:
+        expected = triangulate(Ms, [d.test.left, d.test.right], method="inhomogeneous")
+    assert relative(X, expected) <= RTOL
+    other = ref.triangulate(Ms, [d.test.left, d.test.right], homogeneous=not homogeneous)
+    assert relative(X, other) > 1e3 * RTOL

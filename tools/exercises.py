@@ -18,6 +18,9 @@ from pathlib import Path
 
 import nbformat
 
+from checks import check_or_fix
+from run_notebooks import notebooks as _in_reading_order
+
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
 SOLUTIONS = NOTEBOOKS / "solutions"
@@ -27,7 +30,8 @@ _RELATIVE_LINK = re.compile(r"\]\((?!https?:|/|#|\.\./)([^)\s]+)\)")
 
 
 def study_notebooks() -> list[Path]:
-    return sorted(NOTEBOOKS.glob("[0-9]*.ipynb")) + sorted(NOTEBOOKS.glob("A[0-9]*.ipynb"))
+    """The study's notebooks in reading order: the numbered path, then the appendices."""
+    return _in_reading_order([str(NOTEBOOKS)])
 
 
 def exercises(path: Path) -> dict[int, str]:
@@ -82,7 +86,8 @@ def problems() -> list[str]:
         for n, cell in cells.items():
             if n in items and cell.source.split("\n", 1)[1].strip() != from_solutions(items[n]):
                 out.append(f"solutions/{path.name}: exercise {n} is not the notebook's statement")
-    if COLLECTION.read_text(encoding="utf-8") != collection_text(COLLECTION.read_text(encoding="utf-8")):
+    current = COLLECTION.read_text(encoding="utf-8")
+    if current != collection_text(current):
         out.append(f"{COLLECTION.name}: not the notebooks' exercises")
     return out
 
@@ -99,12 +104,7 @@ def write() -> None:
 
 
 def main(argv: list[str]) -> int:
-    if argv[1:] == ["--write"]:
-        write()
-        return 0
-    found = problems()
-    print("\n".join(found) or "every copy of every exercise is its notebook's statement")
-    return 1 if found else 0
+    return check_or_fix(argv, "--write", write, problems, "every copy of every exercise is its notebook's statement")
 
 
 if __name__ == "__main__":

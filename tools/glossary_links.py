@@ -20,6 +20,9 @@ from pathlib import Path
 
 import nbformat
 
+from checks import check_or_fix
+from run_notebooks import notebooks as _in_reading_order
+
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
 GLOSSARY = NOTEBOOKS / "GLOSSARY.md"
@@ -75,7 +78,7 @@ _NOT_PROSE = re.compile(r"```.*?```|`[^`\n]*`|\$\$.*?\$\$|\$[^$\n]*\$|<[^<>\n]*>
 
 def notebooks(folder: Path = NOTEBOOKS) -> list[Path]:
     """The study's notebooks in reading order: the numbered path, then the appendices."""
-    return sorted(folder.glob("[0-9]*.ipynb")) + sorted(folder.glob("A[0-9]*.ipynb"))
+    return _in_reading_order([str(folder)])
 
 
 def _blank(text: str, spans) -> str:
@@ -88,16 +91,17 @@ def _blank(text: str, spans) -> str:
 def uses(source: str, pattern: str, anchor: str) -> list[tuple[int, int, bool]]:
     """The uses of a term in one markdown cell: (start, end, linked to ``anchor``) for each match in
     prose or in the text of a link to the term's own entry, in order."""
-    masked = _blank(source, [m.span() for m in _NOT_PROSE.finditer(source)])  # same length, same offsets
-    masked = "\n".join(" " * len(line) if line.lstrip().startswith("#") else line for line in masked.split("\n"))
+    hidden = [m.span() for m in _NOT_PROSE.finditer(source)]  # blanked, so offsets stay those of source
     own, other = [], []
     for m in _LINK.finditer(source):
         target = m.group(2)
-        masked = _blank(masked, [m.span(2)])
+        hidden.append(m.span(2))
         if target.split("#", 1)[0].endswith("GLOSSARY.md") and "#" in target:
             (own if target.endswith("#" + anchor) else other).append(m.span(1))
         else:
-            masked = _blank(masked, [m.span(1)])
+            hidden.append(m.span(1))
+    masked = _blank(source, hidden)
+    masked = "\n".join(" " * len(line) if line.lstrip().startswith("#") else line for line in masked.split("\n"))
     found = []
     pattern = pattern.replace(" ", r"\s+")  # a term may break across lines
     for m in re.finditer(r"(?<![\w-])(?:" + pattern + r")(?![\w-])", masked, flags=0 if any(c.isupper() for c in pattern) else re.I):
@@ -109,20 +113,21 @@ def uses(source: str, pattern: str, anchor: str) -> list[tuple[int, int, bool]]:
     return found
 
 
+def _first_uses(cells):
+    """Per term the cells use, in the order of TERMS: (anchor, cell index, start, end, linked?) of its
+    first use. Lazy: each term is looked up in the cells as they are when it is reached."""
+    for anchor, _, pattern in TERMS:
+        for i, cell in enumerate(cells):
+            found = uses(cell.source, pattern, anchor) if cell.cell_type == "markdown" else []
+            if found:
+                yield (anchor, i, *found[0])
+                break
+
+
 def first_uses(path: Path) -> list[tuple[str, int, str, bool]]:
     """Per term a notebook uses: (anchor, cell index, the text of its first use, linked?)."""
     cells = nbformat.read(path, as_version=4).cells
-    result = []
-    for anchor, _, pattern in TERMS:
-        for i, cell in enumerate(cells):
-            if cell.cell_type != "markdown":
-                continue
-            found = uses(cell.source, pattern, anchor)
-            if found:
-                start, end, linked = found[0]
-                result.append((anchor, i, cell.source[start:end], linked))
-                break
-    return result
+    return [(anchor, i, cells[i].source[start:end], linked) for anchor, i, start, end, linked in _first_uses(cells)]
 
 
 def source_is_link(source: str, start: int) -> bool:
@@ -134,18 +139,11 @@ def link_first_uses(path: Path) -> int:
     """Link every term's first unlinked use in ``path`` to its entry; returns how many were linked."""
     nb = nbformat.read(path, as_version=4)
     count = 0
-    for anchor, _, pattern in TERMS:
-        for cell in nb.cells:
-            if cell.cell_type != "markdown":
-                continue
-            found = uses(cell.source, pattern, anchor)
-            if found:
-                start, end, linked = found[0]
-                if not linked and not source_is_link(cell.source, start):
-                    text = cell.source[start:end]
-                    cell.source = f"{cell.source[:start]}[{text}](GLOSSARY.md#{anchor}){cell.source[end:]}"
-                    count += 1
-                break
+    for anchor, i, start, end, linked in _first_uses(nb.cells):
+        source = nb.cells[i].source
+        if not linked and not source_is_link(source, start):
+            nb.cells[i].source = f"{source[:start]}[{source[start:end]}](GLOSSARY.md#{anchor}){source[end:]}"
+            count += 1
     if count:
         nbformat.write(nb, path)
     return count
@@ -188,15 +186,15 @@ def problems(paths=None, glossary: Path = GLOSSARY) -> list[str]:
     return out
 
 
+def apply() -> None:
+    """Write the missing anchors into the glossary, then link every notebook's unlinked first uses."""
+    GLOSSARY.write_text(write_anchors(GLOSSARY.read_text(encoding="utf-8")), encoding="utf-8")
+    for path in notebooks():
+        print(f"{path.name}: {link_first_uses(path)} links")
+
+
 def main(argv: list[str]) -> int:
-    if argv[1:] == ["--apply"]:
-        GLOSSARY.write_text(write_anchors(GLOSSARY.read_text(encoding="utf-8")), encoding="utf-8")
-        for path in notebooks():
-            print(f"{path.name}: {link_first_uses(path)} links")
-        return 0
-    found = problems()
-    print("\n".join(found) or "every first use of a glossary term is linked")
-    return 1 if found else 0
+    return check_or_fix(argv, "--apply", apply, problems, "every first use of a glossary term is linked")
 
 
 if __name__ == "__main__":

@@ -29,12 +29,14 @@ from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_c
                      fit_dlt, hartley_transforms, inverse_conditions, normalize_projection, refit_dlt)
 from .polynomial import (BASES, MAX_CONDITION, MAX_ORDER, SCALINGS, AxisPolynomial, ErrorModel, Scaling,
                          check_order, design_from_exponents, fit_axis_polynomials, graded_exponents)
+from .radial import estimate_centre, fit_radial_alignment
 from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
                          check_not_coplanar, check_same_length)
 
 __all__ = ["PaperOptions", "PaperCamera", "central_points", "effective_n_central", "OrderFamily", "fit_order_family",
            "fit_paper_camera", "check_calibration_points", "central_outlier", "MIN_CENTRAL_CONDITIONING",
-           "MIN_CENTRAL_RIG_CONDITIONING", "CENTRAL_OUTLIER_FACTOR"]
+           "MIN_CENTRAL_RIG_CONDITIONING", "CENTRAL_OUTLIER_FACTOR", "FIRST_STEPS", "DISTORTION_CENTRES",
+           "radial_first_step"]
 
 #: Smallest inverse condition of the normalised DLT on the central points used for
 #: the initial linear fit; see :func:`central_points`.
@@ -55,6 +57,10 @@ MAX_SAVED_CENTRAL = 10_000_000
 MAX_OUTLIER_CANDIDATES = 100
 #: Pixel-vertex pairs :meth:`PaperCamera.outside` holds in memory at once.
 _OUTSIDE_CHUNK = 2_000_000
+#: Step 1 of :class:`PaperOptions`: the paper's central points, or every point by the radial alignment.
+FIRST_STEPS = ("central", "radial")
+#: Where ``first_step="radial"`` puts the centre of distortion.
+DISTORTION_CENTRES = ("image", "estimate")
 
 
 @dataclass(frozen=True)
@@ -79,6 +85,13 @@ class PaperOptions:
         1 runs the paper's method. More repeats steps 1-3 with the refitted M in
         place of the central-point fit, until M changes by less than 1e-10
         (relative) or ``iterations`` is reached (a variant, not the paper's).
+    first_step : {"central", "radial"}
+        Step 1 as the paper writes it (the DLT of the ``n_central`` central points), or from every
+        point by the radial alignment constraint (:mod:`~stereocal.radial`; ``n_central`` unused).
+    distortion_centre : {"image", "estimate"}
+        The centre of distortion of ``first_step="radial"``: the image centre (Tsai's choice), or
+        estimated where the data determine it, else the image centre
+        (:func:`~stereocal.radial.estimate_centre`).
     """
 
     basis: str = "tensor"
@@ -87,6 +100,8 @@ class PaperOptions:
     n_central: int | None = 21
     max_condition: float = MAX_CONDITION
     iterations: int = 1
+    first_step: str = "central"
+    distortion_centre: str = "image"
 
     def __post_init__(self) -> None:
         if self.basis not in BASES:
@@ -103,6 +118,10 @@ class PaperOptions:
             raise InputError(f"iterations: must be an integer >= 1, got {self.iterations!r}")
         if not self.max_condition > 1:
             raise InputError(f"max_condition: must be > 1, got {self.max_condition!r}")
+        if self.first_step not in FIRST_STEPS:
+            raise InputError(f"first_step: expected one of {FIRST_STEPS}, got {self.first_step!r}")
+        if self.distortion_centre not in DISTORTION_CENTRES:
+            raise InputError(f"distortion_centre: expected one of {DISTORTION_CENTRES}, got {self.distortion_centre!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,6 +143,12 @@ class PaperCamera:
     hull : ndarray (H, 2), optional
         Vertices of the convex hull of the calibration pixels, counter-clockwise:
         the image region where the polynomials were fitted (:meth:`outside`).
+    first_step : {"central", "radial"}
+        How ``M_initial`` was fitted (:class:`PaperOptions`); ``central`` then lists every point.
+    formulation : {"m34", "normalized"}
+        The DLT formulation of step 3 (and of step 1 with central points).
+    distortion_centre : ndarray (2,), optional
+        The centre of distortion of the radial first step.
     """
 
     M: np.ndarray
@@ -132,6 +157,9 @@ class PaperCamera:
     central: np.ndarray
     iterations: int = 1
     hull: np.ndarray | None = None
+    first_step: str = "central"
+    formulation: str = "m34"
+    distortion_centre: np.ndarray | None = None
 
     def outside(self, pixels, *, margin: float = 0.0) -> np.ndarray:
         """Which pixels lie outside the calibrated region (farther than ``margin`` px from the hull).
@@ -188,7 +216,10 @@ class PaperCamera:
                 "scaling": {"cu": s.cu, "cv": s.cv, "su": s.su, "sv": s.sv},
                 "central": [int(i) for i in self.central], "n_central": int(len(self.central)),
                 "iterations": self.iterations, "hull": None if self.hull is None else self.hull.tolist(),
-                "delta_u": self.error_model.du.to_dict(), "delta_v": self.error_model.dv.to_dict()}
+                "delta_u": self.error_model.du.to_dict(), "delta_v": self.error_model.dv.to_dict(),
+                "first_step": self.first_step, "formulation": self.formulation,
+                "distortion_centre": None if self.distortion_centre is None else
+                [float(x) for x in self.distortion_centre]}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PaperCamera":
@@ -210,8 +241,19 @@ class PaperCamera:
             iterations = d.get("iterations", 1)
             if isinstance(iterations, bool) or not isinstance(iterations, int) or not 1 <= iterations <= 10_000:
                 raise InputError(f"iterations: expected an integer from 1 to 10000, got {iterations!r}")
+            first_step, formulation = d.get("first_step", "central"), d.get("formulation", "m34")
+            if first_step not in FIRST_STEPS:
+                raise InputError(f"first_step: expected one of {FIRST_STEPS}, got {str(first_step)[:40]!r}")
+            if formulation not in DLT_FORMULATIONS:
+                raise InputError(f"formulation: expected one of {DLT_FORMULATIONS}, got {str(formulation)[:40]!r}")
+            centre = d.get("distortion_centre")
+            if centre is not None:
+                if not isinstance(centre, list) or len(centre) != 2:
+                    raise InputError("distortion_centre: expected [u, v] or null")
+                centre = as_points(centre, "distortion_centre", 2).ravel()
             return cls(as_matrix(d["M"], "M", (3, 4)), as_matrix(d["M_initial"], "M_initial", (3, 4)),
-                       ErrorModel(du, dv), np.asarray(central, dtype=int), iterations, hull)
+                       ErrorModel(du, dv), np.asarray(central, dtype=int), iterations, hull, first_step, formulation,
+                       centre)
         except StereocalError as exc:
             raise InputError(f"paper camera: {exc}") from None
         except (KeyError, TypeError, ValueError, OverflowError, AttributeError) as exc:
@@ -443,6 +485,9 @@ class OrderFamily:
     M_by_orders: dict
     failures: dict = field(default_factory=dict)
     at_points: tuple = ({}, {})
+    first_step: str = "central"
+    formulation: str = "m34"
+    distortion_centre: np.ndarray | None = None
 
     def errors_at(self, uv: np.ndarray) -> tuple[dict, dict]:
         """``delta_u`` of every fitted P and ``delta_v`` of every fitted Q at the pixels ``uv`` (N, 2).
@@ -469,7 +514,7 @@ class OrderFamily:
             raise IllConditionedError(f"orders: (P, Q) = ({P}, {Q}) could not be fitted: "
                                       f"{self.failures.get(('u', P)) or self.failures.get(('v', Q))}")
         return PaperCamera(self.M_by_orders[(P, Q)], self.M_initial, ErrorModel(self.du[P], self.dv[Q]), self.central,
-                           iterations, hull)
+                           iterations, hull, self.first_step, self.formulation, self.distortion_centre)
 
 
 def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, options: PaperOptions = PaperOptions(),
@@ -490,12 +535,16 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
         check_calibration_points(world, image)
     image_size = None if image_size is None else as_image_size(image_size)
     transforms = hartley_transforms(world, image)  # shared by the central search and the refits
-    if initial is None:
+    centre = None
+    if initial is not None:
+        M_initial, central = initial
+    elif options.first_step == "radial":
+        M_initial, centre = radial_first_step(world, image, _center_of(image_size, image), options.distortion_centre)
+        central = np.arange(len(world))
+    else:
         n = effective_n_central(len(world), options.n_central)
         central, equations = _central_search(image, n, _center_of(image_size, image), world, transforms)
         M_initial = _central_fit(world[central], image[central], options.formulation, equations)
-    else:
-        M_initial, central = initial
     error = project(M_initial, world) - image  # eq. (6): delta = ideal - observed
     sc = Scaling.make(options.scaling, image_size, image)
     fitted, failed, values = fit_axis_polynomials(image, error, set(orders_u) | set(orders_v), basis=options.basis,
@@ -508,7 +557,8 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
     failures = {(axis, o): msg for o, msg in failed.items() for axis, orders in (("u", orders_u), ("v", orders_v))
                 if o in orders}
     at_u, at_v = {P: values[P][:, 0] for P in du}, {Q: values[Q][:, 1] for Q in dv}
-    family = OrderFamily(M_initial, central, du, dv, {}, failures, (at_u, at_v))
+    family = OrderFamily(M_initial, central, du, dv, {}, failures, (at_u, at_v), options.first_step,
+                         options.formulation, centre)
     pairs = [(P, Q) for P in orders_u for Q in orders_v if P in du and Q in dv]
     if pairs:
         corrected = np.empty((len(pairs), len(image), 2))  # eq. (8): every pair's corrected points
@@ -516,6 +566,16 @@ def fit_order_family(world, image, orders_u, orders_v, *, image_size=None, optio
         corrected[:, :, 1] = image[:, 1] + np.stack([at_v[Q] for _, Q in pairs])
         family.M_by_orders.update(zip(pairs, refit_dlt(world, corrected, formulation=options.formulation, world_transform=transforms[0])))
     return family
+
+
+def radial_first_step(world: np.ndarray, image: np.ndarray, centre, distortion_centre: str = "image"):
+    """Step 1 from every point: ``(M_initial, e)`` by the radial alignment constraint
+    (:func:`~stereocal.radial.fit_radial_alignment`), ``e`` the image centre ``centre`` or, with
+    ``distortion_centre="estimate"``, its estimate where the data determine it."""
+    centre = np.asarray(centre, dtype=float)
+    if distortion_centre == "estimate":
+        centre = estimate_centre(world, image, centre)[0]
+    return fit_radial_alignment(world, image, centre).M, centre
 
 
 def check_calibration_points(world: np.ndarray, image: np.ndarray) -> None:

@@ -14,6 +14,8 @@ Methods are fitted by name with :func:`fit_method`:
 ``linear``         DLT (eq. 5) on all or on ``n_central`` points; no correction
 ``paper``          the paper's polynomial correction (Section 4), see :mod:`.correction`
 ``improved``       the same, with central points and orders (up to 6) chosen by cross-validation
+``radial``         the same steps 2-3 after a first step from every point: the radial alignment
+                   constraint in linear form (:mod:`.radial`); orders (up to 6) by cross-validation
 ``tsai``           Tsai's two-step calibration with kappa1, see :mod:`.baselines`
 ``tsai_full``      the same followed by a full refinement (principal point included)
 ``opencv``         ``cv2.calibrateCamera``, full Brown-Conrady model
@@ -46,7 +48,7 @@ from .triangulation import triangulate
 from .validation import as_image_sizes, as_matrix, as_points
 
 __all__ = ["CameraModel", "LinearCamera", "MirroredCamera", "RigModel", "fit_method", "method_fitter",
-           "camera_from_dict", "METHOD_NAMES", "IMPROVED_DEFAULTS", "ROTATION_METHODS"]
+           "camera_from_dict", "METHOD_NAMES", "IMPROVED_DEFAULTS", "RADIAL_DEFAULTS", "ROTATION_METHODS"]
 
 
 class CameraModel(Protocol):
@@ -262,6 +264,11 @@ def _per_camera(fit_camera: Callable, *, rotation: bool) -> Callable:
 #: central points and the orders (up to 6) both chosen by cross-validation.
 IMPROVED_DEFAULTS = {"candidate_orders": (4, 5, 6), "candidate_n_central": (21, 50, 100, 200), "scope": "per-camera",
                      "min_points_per_term": 2.0}
+#: The radial first step (:mod:`.radial`, issue 28): every point in step 1, Hartley's normalised DLT in
+#: step 3 (so nothing depends on where the world origin lies), orders up to 6 by cross-validation per camera.
+RADIAL_DEFAULTS = {"first_step": "radial", "formulation": "normalized", "candidate_orders": (2, 3, 4, 5, 6),
+                   "scope": "per-camera", "min_points_per_term": 2.0}
+_DEFAULTS = {"improved": IMPROVED_DEFAULTS, "radial": RADIAL_DEFAULTS}
 
 _PAPER_OPTIONS = {f.name for f in fields(PaperOptions)}
 _SELECTION_OPTIONS = {f.name for f in fields(OrderSelection)}
@@ -269,8 +276,7 @@ _SELECTION_OPTIONS = {f.name for f in fields(OrderSelection)}
 
 def _fit_paper(points, *, image_size, name, orders=None, **options):
     """The paper's method (or the improved variant) from flat options (see :func:`fit_method`)."""
-    if name == "improved":
-        options = {**IMPROVED_DEFAULTS, **options}
+    options = {**_DEFAULTS.get(name, {}), **options}
     unknown = set(options) - _PAPER_OPTIONS - _SELECTION_OPTIONS
     if unknown:
         raise InputError(f"{name}: unknown option(s) {', '.join(sorted(unknown))}; expected orders, "
@@ -288,6 +294,7 @@ def _registry() -> dict[str, Callable]:
         "linear": _per_camera(fit_linear_camera, rotation=False),
         "paper": _fit_paper,
         "improved": _fit_paper,
+        "radial": _fit_paper,
         "tsai": _per_camera(tsai, rotation=True),
         "tsai_full": _per_camera(lambda w, i, **kw: tsai(w, i, refine="full", **kw), rotation=True),
         "opencv": _per_camera(opencv, rotation=True),
@@ -296,7 +303,7 @@ def _registry() -> dict[str, Callable]:
     }
 
 
-METHOD_NAMES = ("linear", "paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted",
+METHOD_NAMES = ("linear", "paper", "improved", "radial", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted",
                 "oracle")
 
 

@@ -125,6 +125,10 @@ class MultiViewPoints:
         return MultiViewPoints(self.world[index], *(p[index] for p in self.pixels), names=self.names,
                                rows=self.rows[index])
 
+    def with_world(self, world) -> "MultiViewPoints":
+        """The same pixels with other world coordinates (e.g. the world frame moved or rescaled)."""
+        return MultiViewPoints(world, *self.pixels, names=self.names, rows=self.rows)
+
     def cameras(self, indices) -> "MultiViewPoints":
         """The same points seen by a subset of the cameras (0-based indices), in that order."""
         indices = [int(i) for i in indices]

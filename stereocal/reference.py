@@ -10,6 +10,10 @@ Guo, Jiang & Wu (2008), "A New Method of Calibration for Non-Linear Camera Model
 
 A stereo pair then reconstructs a point from its corrected pixels by linear triangulation (eq. 9).
 
+Step 1 can instead use every point (``first_step="radial"``, :func:`radial_alignment`): Tsai's radial
+alignment constraint in linear form, (R1) and (R2) of :mod:`stereocal.radial`, written here point by
+point.
+
 This is the teaching version of what the package computes, and the oracle its tests compare
 the fast path against (``tests/test_reference.py``): same numbers, written the way the
 equations read. Nothing is cached, batched or solved through normal equations. The package's
@@ -30,7 +34,7 @@ from .validation import as_image_size, as_points, check_same_length
 
 __all__ = ["hartley_similarity", "dlt_design", "dlt_m34", "dlt_normalized", "fit_linear", "inverse_condition", "central_points",
            "imaging_error", "monomials", "polynomial_design", "fit_polynomial", "correct", "ReferenceCamera",
-           "calibrate_camera", "triangulate", "reconstruct"]
+           "radial_alignment", "calibrate_camera", "triangulate", "reconstruct"]
 
 
 def hartley_similarity(points: np.ndarray) -> np.ndarray:
@@ -205,8 +209,45 @@ class ReferenceCamera:
         return correct(as_points(uv, "pixels", 2), self.a, self.b, self.orders, self.image_size, self.basis)
 
 
+def radial_alignment(world, image, centre) -> np.ndarray:
+    """Step 1 from every point: M by the radial alignment constraint (R1) and the depth equations (R2).
+
+    With the pixel origin at the centre of distortion ``e`` and ``p1' = p1 - e_u p3``,
+    ``p2' = p2 - e_v p3``, each point gives ``(v - e_v) p1'.X - (u - e_u) p2'.X = 0`` (R1): the
+    unit least-squares solution is the last right singular vector. Then, with ``(x, y)`` the
+    offsets from ``e`` over their largest length and the lens factor ``g = 1 + c1 x^2 + c2 y^2 +
+    c3 x^4 + c4 x^2 y^2 + c5 y^4``, each point gives ``x g (p3.X) = p1'.X`` and
+    ``y g (p3.X) = p2'.X`` (R2), linear in ``p3`` and the products ``c_k p3``: ``lstsq``. The world
+    points are first normalised by Hartley's similarity.
+    """
+    world, image = as_points(world, "world", 3), as_points(image, "image", 2)
+    centre = np.asarray(centre, dtype=float)
+    T = hartley_similarity(world)
+    X = _apply(T, world)
+    Xh = np.column_stack([X, np.ones(len(X))])
+    d = image - centre
+    xy = d / np.abs(d).max()
+    A = np.array([np.concatenate([y * Xi, -x * Xi]) for (x, y), Xi in zip(xy, Xh)])
+    p = np.linalg.svd(A)[2][-1]
+    p1, p2 = p[:4], p[4:]
+    rows, rhs = [], []
+    for (x, y), Xi in zip(xy, Xh):
+        terms = [1.0, x**2, y**2, x**4, x**2 * y**2, y**4]
+        rows.append(np.concatenate([x * t * Xi for t in terms]))
+        rhs.append(p1 @ Xi)
+    for (x, y), Xi in zip(xy, Xh):
+        terms = [1.0, x**2, y**2, x**4, x**2 * y**2, y**4]
+        rows.append(np.concatenate([y * t * Xi for t in terms]))
+        rhs.append(p2 @ Xi)
+    p3 = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0][:4]
+    s = np.abs(d).max()
+    M = np.vstack([s * p1 + centre[0] * p3, s * p2 + centre[1] * p3, p3]) @ T
+    return _in_front(M, world)
+
+
 def calibrate_camera(world, image, image_size, orders=(3, 2), *, formulation: str = "m34",
-                     basis: str = "tensor", n_central: int | None = 21) -> ReferenceCamera:
+                     basis: str = "tensor", n_central: int | None = 21,
+                     first_step: str = "central") -> ReferenceCamera:
     """One camera by the paper's method: Section 4, steps 1-3 (eqs. 5-8).
 
     Parameters
@@ -225,6 +266,9 @@ def calibrate_camera(world, image, image_size, orders=(3, 2), *, formulation: st
         Reading of eq. (7) (:func:`monomials`).
     n_central : int or None
         Step 1's points (21 in the paper; halved on small sets, :func:`~stereocal.correction.effective_n_central`).
+    first_step : {"central", "radial"}
+        Step 1 as the paper writes it, or from every point (:func:`radial_alignment`, the distortion
+        centre at the image centre; ``n_central`` unused).
 
     Returns
     -------
@@ -237,9 +281,13 @@ def calibrate_camera(world, image, image_size, orders=(3, 2), *, formulation: st
     P, Q = orders
     # Step 1: the linear model of the central points, where distortion is smallest; its
     # projections of every point are the ideal pixels, and eq. (6) the errors to model.
-    n = effective_n_central(len(world), n_central)
-    central = central_points(world, image, n, np.asarray(image_size, dtype=float) / 2.0)
-    M_initial = fit_linear(world[central], image[central], formulation)
+    if first_step == "radial":
+        central = np.arange(len(world))
+        M_initial = radial_alignment(world, image, np.asarray(image_size, dtype=float) / 2.0)
+    else:
+        n = effective_n_central(len(world), n_central)
+        central = central_points(world, image, n, np.asarray(image_size, dtype=float) / 2.0)
+        M_initial = fit_linear(world[central], image[central], formulation)
     delta = imaging_error(M_initial, world, image)
     # Step 2: eq. (7), one polynomial per axis, fitted to every point's error (not only the central ones').
     a = fit_polynomial(image, delta[:, 0], P, image_size, basis)
@@ -249,14 +297,14 @@ def calibrate_camera(world, image, image_size, orders=(3, 2), *, formulation: st
     return ReferenceCamera(M, M_initial, central, a, b, (P, Q), image_size, basis)
 
 
-def triangulate(Ms, pixels, *, homogeneous: bool = True) -> np.ndarray:
+def triangulate(Ms, pixels, *, homogeneous: bool = False) -> np.ndarray:
     """Eq. (9): each point from its (corrected) pixels in two or more cameras.
 
     Eliminating ``Zc = m3 . Xh`` from ``Zc (u, v, 1) = M Xh`` leaves two equations per camera,
-    ``(u m3 - m1) . Xh = 0`` and ``(v m3 - m2) . Xh = 0``. Homogeneously (the default) their unit
-    least-squares solution is the last right singular vector (H&Z Sec. 12.2); inhomogeneously
-    (``homogeneous=False``, eq. 9 as the paper writes it) the fourth column moves to the right-hand
-    side and ``lstsq`` solves for X, Y, Z. Each M is first scaled to ``|m3| = 1``, so that every
+    ``(u m3 - m1) . Xh = 0`` and ``(v m3 - m2) . Xh = 0``. Inhomogeneously (the default, eq. 9 as the
+    paper writes it) the fourth column moves to the right-hand side and ``lstsq`` solves for X, Y, Z;
+    homogeneously (``homogeneous=True``) their unit least-squares solution is the last right singular
+    vector (H&Z Sec. 12.2, what ``cv2.triangulatePoints`` computes), which depends on the world frame. Each M is first scaled to ``|m3| = 1``, so that every
     camera's equations weigh its pixel error times the depth alike, whatever scale its fit returned.
     NaN pixels: that camera does not see the point; fewer than two cameras give NaN.
     """

@@ -116,7 +116,7 @@ def _rayleigh(n4, n9, x, shift) -> np.ndarray:
     return (n4[0] * x0 + n4[1] * x1 + n4[2] * x2 + shift * norm2 + n9) / (1.0 + norm2)
 
 
-def solve_normal_terms(n, *, method: str = "homogeneous", coordinates_first: bool = False) -> np.ndarray:
+def solve_normal_terms(n, *, method: str = "inhomogeneous", coordinates_first: bool = False) -> np.ndarray:
     """Least-squares points ``(..., 3)`` from packed normal matrices ``(10, ...)``
     (``coordinates_first=True``: ``(3, ...)``, each coordinate contiguous, as the solve computes them).
 
@@ -129,6 +129,13 @@ def solve_normal_terms(n, *, method: str = "homogeneous", coordinates_first: boo
     follows from a shifted 3x3 solve given ``lambda``, and ``lambda`` is the
     Rayleigh quotient of ``(X, 1)``; alternating the two from the
     inhomogeneous solution converges to machine precision in a few steps.
+
+    The inhomogeneous solution is the default: with every M scaled to ``|m3| = 1`` each residual is the
+    point's depth times its pixel error, so it does not depend on the world frame (a rotation, a
+    translation, a change of unit moves the solution with the frame), nor on which other cameras the rig
+    has. The homogeneous one does: its unit norm weighs ``X`` against the fourth coordinate, so it moves
+    with the world origin (by 0.0003 to 0.9 mm on the study's rig, whose origin sits at the target, and by
+    far more for survey coordinates far from the origin).
 
     Raises
     ------
@@ -235,7 +242,7 @@ def ray_conditioning_ok(terms: np.ndarray) -> np.ndarray:
         return det > MIN_RAY_CONDITIONING * (system.trace / 3.0) ** 3
 
 
-def triangulate(Ms, pixels, *, method: str = "homogeneous", degenerate: str = "raise") -> np.ndarray:
+def triangulate(Ms, pixels, *, method: str = "inhomogeneous", degenerate: str = "raise") -> np.ndarray:
     """Reconstruct 3-D points from their pixels in two or more cameras (eq. 9).
 
     Parameters

@@ -49,6 +49,7 @@ import numpy as np
 from .errors import InputError
 from .numeric import CHI2_95, mahalanobis_squared
 from .polynomial import design_from_exponents, design_gradients
+from .radial import fit_radial_alignment, radial_jacobian
 from .triangulation import triangulate
 from .validation import as_points
 
@@ -210,16 +211,26 @@ def _axis_terms(poly, uv):
     return D, ds / poly.scaling.su, dt / poly.scaling.sv
 
 
-def _paper_jacobian(camera, world: np.ndarray, pixels: np.ndarray, formulation: str) -> tuple[np.ndarray, tuple]:
-    """``d phi / d z`` of the paper's method (Section 4, steps 1-3) for one camera; see the module docstring."""
+def _first_step_jacobian(camera, world: np.ndarray, pixels: np.ndarray, formulation: str) -> np.ndarray:
+    """``d vec(M_initial) / d z`` of step 1: the DLT of the central points embedded in the columns of all the
+    pixels, or the radial alignment of every point (:func:`~stereocal.radial.radial_jacobian`)."""
     n = len(world)
-    u, v = pixels[:, 0], pixels[:, 1]
+    if camera.first_step == "radial":
+        fit = fit_radial_alignment(world, pixels, camera.distortion_centre)
+        return radial_jacobian(world, pixels, fit)
     central = np.asarray(camera.central)
-    # step 1: M_initial from the central points, embedded in the columns of all the pixels
     J1c = dlt_jacobian(world[central], pixels[central], camera.M_initial, formulation)
     J1 = np.zeros((12, 2 * n))
     J1[:, central] = J1c[:, :len(central)]
     J1[:, n + central] = J1c[:, len(central):]
+    return J1
+
+
+def _paper_jacobian(camera, world: np.ndarray, pixels: np.ndarray, formulation: str) -> tuple[np.ndarray, tuple]:
+    """``d phi / d z`` of the paper's method (Section 4, steps 1-3) for one camera; see the module docstring."""
+    n = len(world)
+    u, v = pixels[:, 0], pixels[:, 1]
+    J1 = _first_step_jacobian(camera, world, pixels, formulation)
     Pu, Pv = _projection_gradients(camera.M_initial, world)
     ideal = np.column_stack([(np.column_stack([world, np.ones(n)]) @ camera.M_initial[k]) for k in range(3)])
     targets = (ideal[:, 0] / ideal[:, 2] - u, ideal[:, 1] / ideal[:, 2] - v)
@@ -269,7 +280,7 @@ def camera_uncertainty(camera, world, pixels, sigma: float, *, formulation: str 
     if not (np.isfinite(sigma) and sigma >= 0):
         raise InputError(f"sigma: expected a non-negative pixel noise, got {sigma!r}")
     if isinstance(camera, PaperCamera):
-        J, sizes = _paper_jacobian(camera, world, pixels, formulation or "m34")
+        J, sizes = _paper_jacobian(camera, world, pixels, formulation or camera.formulation)
         return CameraUncertainty(sigma**2 * (J @ J.T), float(sigma), sizes)
     if isinstance(camera, LinearCamera):
         J = dlt_jacobian(world, pixels, camera.M, formulation or "normalized")

@@ -465,17 +465,21 @@ def test_triangulation_of_many_points_with_missing_views_is_each_points_svd():
     pixels = [c.project(world) + noise * rng.normal(size=(n, 2)) for c in cams]
     unseen = rng.random(n) < 1 / 3
     pixels[2][unseen] = np.nan
-    X = triangulate([c.M for c in cams], pixels)
+    X = triangulate([c.M for c in cams], pixels, method="homogeneous")
+    X_default = triangulate([c.M for c in cams], pixels)  # inhomogeneous: eq. (9) with the fourth coordinate 1
     Ms = [normalize_projection(c.M) for c in cams]
-    ref = np.empty((n, 3))
+    ref, ref_lstsq = np.empty((n, 3)), np.empty((n, 3))
     for i in range(n):
         rows = []
         for M, uv in zip(Ms, pixels):
             if np.isfinite(uv[i]).all():
                 rows += [uv[i, 0] * M[2] - M[0], uv[i, 1] * M[2] - M[1]]
-        v = np.linalg.svd(np.array(rows))[2][-1]
+        rows = np.array(rows)
+        v = np.linalg.svd(rows)[2][-1]
         ref[i] = v[:3] / v[3]
+        ref_lstsq[i] = np.linalg.lstsq(rows[:, :3], -rows[:, 3], rcond=None)[0]
     assert np.abs(X - ref).max() <= 1e-9 * np.abs(ref).max()  # the SVD's own round-off at this conditioning
+    assert np.abs(X_default - ref_lstsq).max() <= 1e-9 * np.abs(ref_lstsq).max()
 
 
 # --- the calibrated region against OpenCV's signed distance to the hull ---------------------------

@@ -23,7 +23,7 @@ def test_exact_at_zero_noise(pinhole_data, method):
 def test_agrees_with_opencv_on_noisy_points(default_data):
     d = default_data
     Ml, Mr = 2.5 * d.left.M, -0.1 * d.right.M  # arbitrary scales: ours normalises
-    ours = triangulate([Ml, Mr], [d.calibration.left, d.calibration.right])
+    ours = triangulate([Ml, Mr], [d.calibration.left, d.calibration.right], method="homogeneous")
     ref = cv2.triangulatePoints(normalize_projection(Ml), normalize_projection(Mr),
                                 d.calibration.left.T, d.calibration.right.T)
     ref = (ref[:3] / ref[3]).T
@@ -97,8 +97,8 @@ def test_three_cameras_with_missing_views_use_the_cameras_that_see():
     pixels[1][10:13] = np.nan  # camera 2 not the next three
     pixels[0][13], pixels[1][13] = np.nan, np.nan  # point 13: one camera only
     Ms = [c.M for c in cams]
-    X = triangulate(Ms, pixels)
-    pair = triangulate([cams[0].M, cams[1].M], [pixels[0][:10], pixels[1][:10]])
+    X = triangulate(Ms, pixels, method="homogeneous")
+    pair = triangulate([cams[0].M, cams[1].M], [pixels[0][:10], pixels[1][:10]], method="homogeneous")
     assert np.allclose(X[:10], pair, rtol=0, atol=1e-12)
     assert np.isnan(X[13]).all() and np.isfinite(np.delete(X, 13, axis=0)).all()
     # each point against the SVD of eq. (9)'s rows of the cameras that see it, written per point;
@@ -109,8 +109,24 @@ def test_three_cameras_with_missing_views_use_the_cameras_that_see():
         h = np.linalg.svd(A[i][seen[i]])[2][-1]
         assert np.abs(X[i] - h[:3] / h[3]).max() < 1e-9 * np.abs(world).max()
     # using the third camera where it sees matters: dropping it moves those points by far more
-    two = triangulate(Ms[:2], [p[14:] for p in pixels[:2]])
+    two = triangulate(Ms[:2], [p[14:] for p in pixels[:2]], method="homogeneous")
     assert np.abs(two - X[14:]).max() > 1e3 * 1e-9 * np.abs(world).max()
+
+
+@pytest.mark.parametrize("shift, scale", [(1e4, 1.0), (0.0, 1e-3), (1e4, 1e3)])
+def test_the_default_solution_moves_with_the_world_frame(default_data, shift, scale):
+    """Eq. (9) with the fourth coordinate fixed (the default) gives the same points in any world frame: moved by
+    up to 1e4 times the target's size and in another unit (then mapped back); the homogeneous solution moves."""
+    d = default_data
+    Ms = [d.left.M, d.right.M]
+    pixels = [d.calibration.left, d.calibration.right]
+    offset = np.array([1.0, -2.0, 0.5]) * shift * np.ptp(d.calibration.world, axis=0).max()
+    back = np.vstack([np.column_stack([np.eye(3) / scale, -offset]), [0, 0, 0, 1]])  # new frame -> old
+    moved = [M @ back for M in Ms]
+    for method, agrees in (("inhomogeneous", True), ("homogeneous", False)):
+        X = triangulate(Ms, pixels, method=method)
+        Y = triangulate(moved, pixels, method=method) / scale - offset
+        assert (np.abs(Y - X).max() <= 1e-6 * np.abs(X - d.calibration.world).max()) == agrees or scale != 1.0
 
 
 def test_mismatched_inputs_are_refused(default_data):

@@ -30,7 +30,7 @@ LABELS = {"linear": "linear (normalised DLT)", "linear_m34": "linear (the paper'
           "paper_printed": "paper (printed orders 3/2, 3/3)", "paper_iterated": "paper iterated 20 times",
           "paper_n50": "paper, 50 central points", "paper_n100": "paper, 100 central points",
           "paper_n200": "paper, 200 central points", "paper_all": "paper, every point as central",
-          "improved": "improved variant", "tsai": "Tsai two-step", "tsai_full": "Tsai, principal point refined",
+          "improved": "improved variant", "radial": "radial first step", "tsai": "Tsai two-step", "tsai_full": "Tsai, principal point refined",
           "opencv": "OpenCV", "opencv_k1": "OpenCV k1 only", "opencv_tilted": "OpenCV tilted sensor",
           "oracle": "oracle (true cameras)", "in-sample": "in-sample rule", "cv": "cross-validation",
           "best": "best combination"}

@@ -26,7 +26,7 @@ import pandas as pd
 from ..evaluation import error_statistics
 from ..experiments import (extrapolation_split, off_surface_split, propagation_monte_carlo, scenario_with,
                            selection_bias)
-from ..linear import decompose_projection, normalize_projection
+from ..linear import normalize_projection
 from ..methods import fit_method
 from ..scene import Scenario, generate
 from .settings import METHODS, REAL, SELECTION_SPACINGS, SYNTHETIC, UNCERTAINTY, UNCERTAINTY_BLOCK, UNCERTAINTY_CHUNK, seeds_of
@@ -45,7 +45,10 @@ def _data(setting, seed: int):
 
 
 def _centre_error(M, camera) -> float:
-    return float(np.linalg.norm(decompose_projection(M).center - camera.center))
+    """Distance of M's own camera centre, the null vector ``-M[:, :3]^-1 m4`` (H&Z eq. 6.13), from the truth.
+    (Not ``-R^T t`` of a decomposition: for a fitted, skewed M its R is not orthonormal.)"""
+    M = np.asarray(M, dtype=float)
+    return float(np.linalg.norm(-np.linalg.solve(M[:, :3], M[:, 3]) - camera.center))
 
 
 def _mechanism(model, data) -> dict:
@@ -84,10 +87,10 @@ def synthetic_records(key: str, seed: int) -> list[dict]:
             if setting.n_test:  # Fig. 4's statistics of the signed coordinates
                 record(label, "signed_mean", errors.mean())
                 record(label, "share_too_large", (errors > 0).mean())
-            if setting.mechanism and label == "paper":
+            if setting.mechanism and label in ("paper", "radial"):
                 for statistic, value in _mechanism(model, data).items():
                     record(label, statistic, value)
-            if setting.mechanism and label == "opencv":
+            if setting.mechanism and label in ("opencv", "improved"):
                 record(label, "centre_error_refit",
                        np.mean([_centre_error(c.M, t) for c, t in zip(model.cameras, (data.left, data.right))]))
     return out

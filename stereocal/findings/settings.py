@@ -31,6 +31,7 @@ METHODS = {
     "paper_n200": ("paper", {"n_central": 200}),
     "paper_all": ("paper", {"n_central": None}),
     "improved": ("improved", {}),
+    "radial": ("radial", {}),
     "tsai": ("tsai", {}),
     "opencv": ("opencv", {}),
     "oracle": ("oracle", {}),
@@ -41,8 +42,9 @@ BASIS_METHODS = {f"paper_{basis}_{scaling}_{p}": ("paper", {"orders": (p,) * 4, 
                                                            "max_condition": float("inf")})
                  for basis in ("tensor", "total") for scaling in ("image", "raw") for p in (2, 3, 4)}
 METHODS.update(BASIS_METHODS)
-_CORE = ("linear", "paper", "improved", "tsai", "opencv", "oracle")
-_FIG4 = ("linear", "linear_m34", "linear_central", "paper", "paper_printed", "improved", "tsai", "opencv", "oracle")
+_CORE = ("linear", "paper", "improved", "radial", "tsai", "opencv", "oracle")
+_FIG4 = ("linear", "linear_m34", "linear_central", "paper", "paper_printed", "improved", "radial", "tsai", "opencv",
+         "oracle")
 
 
 @dataclass(frozen=True)

@@ -53,7 +53,7 @@ from .radial import fit_radial_alignment, radial_jacobian
 from .triangulation import triangulate
 from .validation import as_points
 
-__all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "point_covariances", "mahalanobis_squared",
+__all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "world_frame", "in_frame", "point_covariances", "mahalanobis_squared",
            "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95"]
 
 
@@ -176,14 +176,21 @@ class CameraUncertainty:
         The pixel noise (px, per coordinate) it assumes, also the default noise of new observations.
     n_polynomial : (int, int)
         How many of ``phi`` are ``a`` and ``b`` (0, 0 for the linear model).
+    frame : (ndarray (3,), float)
+        ``(c, s)``: ``M`` of ``phi`` is the camera in the world frame ``X' = (X - c) / s``, scaled to
+        ``|m3| = 1`` (:func:`in_frame`); ``(0, 1)``, the caller's frame, by default. A frame centred on
+        the calibration points keeps the covariance exact wherever the world origin lies
+        (:func:`rig_uncertainties`).
     """
 
     covariance: np.ndarray
     sigma: float
     n_polynomial: tuple = (0, 0)
+    frame: tuple = (np.zeros(3), 1.0)
 
     def to_dict(self) -> dict:
-        return {"sigma": self.sigma, "n_polynomial": list(self.n_polynomial), "covariance": self.covariance.tolist()}
+        return {"sigma": self.sigma, "n_polynomial": list(self.n_polynomial), "covariance": self.covariance.tolist(),
+                "frame": {"centre": [float(x) for x in self.frame[0]], "scale": float(self.frame[1])}}
 
     @classmethod
     def from_dict(cls, d: dict, n_parameters: int) -> "CameraUncertainty":
@@ -200,7 +207,17 @@ class CameraUncertainty:
         if cov.shape != (n_parameters, n_parameters) or not np.isfinite(cov).all():
             raise InputError(f"uncertainty.covariance: expected a finite {n_parameters} x {n_parameters} matrix")
         sizes = d.get("n_polynomial", [0, 0])
-        return cls(0.5 * (cov + cov.T), float(sigma), tuple(int(x) for x in sizes))
+        frame = d.get("frame", {"centre": [0.0, 0.0, 0.0], "scale": 1.0})
+        try:
+            centre = np.asarray(frame["centre"], dtype=float)
+            scale = frame["scale"]
+            ok = (centre.shape == (3,) and np.isfinite(centre).all() and not isinstance(scale, bool)
+                  and isinstance(scale, (int, float)) and np.isfinite(scale) and scale > 0)
+        except (TypeError, KeyError, ValueError):
+            ok = False
+        if not ok:
+            raise InputError("uncertainty.frame: expected {\"centre\": [cx, cy, cz], \"scale\": s > 0}, finite")
+        return cls(0.5 * (cov + cov.T), float(sigma), tuple(int(x) for x in sizes), (centre, float(scale)))
 
 
 def _axis_terms(poly, uv):
@@ -265,13 +282,42 @@ def _paper_jacobian(camera, world: np.ndarray, pixels: np.ndarray, formulation: 
     return np.vstack([JM, blocks[0], blocks[1]]), (blocks[0].shape[0], blocks[1].shape[0])
 
 
-def camera_uncertainty(camera, world, pixels, sigma: float, *, formulation: str | None = None) -> CameraUncertainty:
+def world_frame(world) -> tuple[np.ndarray, float]:
+    """``(c, s)`` of the frame ``X' = (X - c) / s`` centred on the points: their centroid and RMS distance."""
+    world = as_points(world, "world", 3)
+    c = world.mean(axis=0)
+    s = float(np.sqrt(((world - c) ** 2).sum(axis=1).mean()))
+    return c, (s if s > 0 else 1.0)
+
+
+def in_frame(M, frame) -> np.ndarray:
+    """``M`` in the frame ``(c, s)``: ``M [[s I, c], [0, 1]]``, scaled to ``|m3| = 1`` with its sign kept
+    (the scaling of :func:`dlt_jacobian`'s normalised DLT). The caller's frame ``(0, 1)`` leaves M as it is."""
+    M = np.asarray(M, dtype=float)
+    c, s = frame
+    if s == 1.0 and not np.any(c):
+        return M
+    Mf = M @ np.vstack([np.column_stack([s * np.eye(3), c]), [0.0, 0.0, 0.0, 1.0]])
+    return Mf / np.linalg.norm(Mf[2, :3])
+
+
+def _identity(frame) -> bool:
+    return frame[1] == 1.0 and not np.any(frame[0])
+
+
+def camera_uncertainty(camera, world, pixels, sigma: float, *, formulation: str | None = None,
+                       frame=None) -> CameraUncertainty:
     """The covariance of one calibrated camera's parameters from the noise ``sigma`` (px) of the pixels it
     was fitted to (``world``, ``pixels``: the camera's calibration points, in the order of the fit).
 
     ``camera`` is a :class:`~stereocal.methods.LinearCamera` (its DLT, by default normalised) or a
-    :class:`~stereocal.correction.PaperCamera` (by default the paper's m34 DLT in steps 1 and 3).
+    :class:`~stereocal.correction.PaperCamera` (its own formulation: by default the paper's m34 DLT in
+    steps 1 and 3). ``frame`` ``(c, s)``: propagate in the world frame ``X' = (X - c) / s``
+    (:class:`CameraUncertainty`), where the normalised DLT's derivatives are those of the same fit,
+    whatever the caller's origin; the m34 DLT, which depends on the origin, only in the caller's frame.
     """
+    from dataclasses import replace
+
     from .correction import PaperCamera
     from .methods import LinearCamera
 
@@ -279,12 +325,26 @@ def camera_uncertainty(camera, world, pixels, sigma: float, *, formulation: str 
     pixels = as_points(pixels, "pixels", 2, min_count=6)
     if not (np.isfinite(sigma) and sigma >= 0):
         raise InputError(f"sigma: expected a non-negative pixel noise, got {sigma!r}")
+    frame = (np.zeros(3), 1.0) if frame is None else (np.asarray(frame[0], dtype=float), float(frame[1]))
     if isinstance(camera, PaperCamera):
-        J, sizes = _paper_jacobian(camera, world, pixels, formulation or camera.formulation)
-        return CameraUncertainty(sigma**2 * (J @ J.T), float(sigma), sizes)
+        form = formulation or camera.formulation
+        if not _identity(frame):
+            if form != "normalized":
+                raise InputError("frame: the paper's m34 DLT depends on the world origin; its uncertainty is "
+                                 "propagated in the caller's frame only")
+            world = (world - frame[0]) / frame[1]
+            initial = (fit_radial_alignment(world, pixels, camera.distortion_centre).M
+                       if camera.first_step == "radial" else in_frame(camera.M_initial, frame))
+            camera = replace(camera, M=in_frame(camera.M, frame), M_initial=initial)
+        J, sizes = _paper_jacobian(camera, world, pixels, form)
+        return CameraUncertainty(sigma**2 * (J @ J.T), float(sigma), sizes, frame)
     if isinstance(camera, LinearCamera):
-        J = dlt_jacobian(world, pixels, camera.M, formulation or "normalized")
-        return CameraUncertainty(sigma**2 * (J @ J.T), float(sigma))
+        form = formulation or "normalized"
+        if not _identity(frame) and form != "normalized":
+            raise InputError("frame: the m34 DLT depends on the world origin; its uncertainty is propagated in the "
+                             "caller's frame only")
+        J = dlt_jacobian((world - frame[0]) / frame[1], pixels, in_frame(camera.M, frame), form)
+        return CameraUncertainty(sigma**2 * (J @ J.T), float(sigma), frame=frame)
     raise InputError(f"camera: no propagation for {type(camera).__name__} (the linear model and the paper's "
                      "method have one)")
 
@@ -356,22 +416,25 @@ def point_covariances(model, uncertainties, pixels, sigma_obs=None) -> tuple[np.
         if uv.ndim != 2 or uv.shape != (len(uvs[0]), 2) or np.isinf(uv).any():
             raise InputError(f"pixels[{k}]: expected a finite (N, 2) array (NaN where the camera does not see a point)")
     sigma_obs = [u.sigma for u in uncertainties] if sigma_obs is None else list(np.broadcast_to(sigma_obs, len(cameras)))
+    frame = uncertainties[0].frame
+    if any(not (np.array_equal(u.frame[0], frame[0]) and u.frame[1] == frame[1]) for u in uncertainties):
+        raise InputError("uncertainties: every camera's covariance must be in the same world frame")
+    Ms = [in_frame(cam.M, frame) for cam in cameras]
     n = len(uvs[0])
     X, cov = np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
     for start in range(0, n, POINT_CHUNK):  # bounded memory: the gradients are (points, 3, parameters)
         part = slice(start, min(start + POINT_CHUNK, n))
-        X[part], cov[part] = _point_covariances(cameras, uncertainties, [uv[part] for uv in uvs], sigma_obs)
-    return X, cov
+        X[part], cov[part] = _point_covariances(cameras, Ms, uncertainties, [uv[part] for uv in uvs], sigma_obs)
+    return X * frame[1] + frame[0], cov * frame[1] ** 2
 
 
 #: Points whose covariances are computed together (the gradients of 20,000 points take about 100 MB).
 POINT_CHUNK = 20_000
 
 
-def _point_covariances(cameras, uncertainties, uvs, sigma_obs):
+def _point_covariances(cameras, Ms, uncertainties, uvs, sigma_obs):
     parts = [_corrected_and_local(cam, uv) for cam, uv in zip(cameras, uvs)]
     corrected = [p[0] for p in parts]
-    Ms = [np.asarray(cam.M, dtype=float) for cam in cameras]
     X = triangulate(Ms, corrected, degenerate="nan")
     if not np.isfinite(X).any():
         return X, np.full((len(X), 3, 3), np.nan)
@@ -426,11 +489,21 @@ def supports(model) -> bool:
 def rig_uncertainties(model, points, sigma=None) -> list[CameraUncertainty]:
     """One :class:`CameraUncertainty` per camera of a rig calibrated on ``points`` (each camera on the
     points it sees). ``sigma``: the pixel noise, one value or one per camera; by default each camera's
-    :func:`residual_sigma` (which includes the model's misfit, not only noise)."""
+    :func:`residual_sigma` (which includes the model's misfit, not only noise).
+
+    Where every camera's DLT is normalised (the linear model, the radial first step) the covariances are
+    propagated in the frame of the calibration points (:func:`world_frame`), so that the points' sigmas do
+    not depend on where the world origin lies; the paper's m34 DLT depends on it by definition, and its
+    rig is propagated in the caller's frame."""
     sigmas = [None] * len(model.cameras) if sigma is None else list(np.broadcast_to(sigma, len(model.cameras)))
+    frame = world_frame(points.world) if all(_formulation(c) == "normalized" for c in model.cameras) else None
     out = []
     for c, cam in enumerate(model.cameras):
         world, uv = points.view(c)
         s = residual_sigma(cam, world, uv, n_parameters(cam)) if sigmas[c] is None else float(sigmas[c])
-        out.append(camera_uncertainty(cam, world, uv, s))
+        out.append(camera_uncertainty(cam, world, uv, s, frame=frame))
     return out
+
+
+def _formulation(camera) -> str:
+    return getattr(camera, "formulation", "normalized")

@@ -413,6 +413,21 @@ def fit_opencv_camera(world, image, *, image_size, model: str = "full") -> OpenC
     world, image = calibration_points(world, image, min_count=6, who="cv2.calibrateCamera")
     size = check_image_size(image_size)
     spec = _opencv_model(model)
+    # Fitted in a well-conditioned world frame, X' = (X - c) / s (c the centroid, s the RMS distance from
+    # it), and mapped back (R unchanged, t = s t' - R c): calibrateCamera works in float32, so survey
+    # coordinates far from the origin would otherwise lose every digit of the target's own extent.
+    c = world.mean(axis=0)
+    s = float(np.sqrt(((world - c) ** 2).sum(axis=1).mean()))
+    best = _fit_opencv_starts((world - c) / s, image, size, spec, model)
+    best = replace(best, t=s * best.t - best.R @ c)
+    M = fit_dlt(world, image)
+    dlt = decompose_projection(M, method="rq")
+    return replace(best, rms=reprojection_rms(best.project(world), image),
+                   dlt_rms=reprojection_rms(project_pinhole(M, world), image), dlt_skew_deg=skew_angle_deg(dlt.K))
+
+
+def _fit_opencv_starts(world: np.ndarray, image: np.ndarray, size, spec: _OpenCVModel, model: str) -> OpenCVCamera:
+    """Every start of :func:`fit_opencv_camera` on (normalised) world points; the one of smallest RMS."""
     M = fit_dlt(world, image)
     dlt = decompose_projection(M, method="rq")
     guesses = _guesses(dlt.K, size)
@@ -434,5 +449,4 @@ def fit_opencv_camera(world, image, *, image_size, model: str = "full") -> OpenC
             best = camera
     if best is None:
         raise ConvergenceError(f"world/image: every start of the OpenCV fit failed ({'; '.join(failures)})")
-    return replace(best, dlt_rms=reprojection_rms(project_pinhole(M, world), image),
-                   dlt_skew_deg=skew_angle_deg(dlt.K))
+    return best

@@ -320,7 +320,7 @@ def propagation_monte_carlo(seeds: Sequence[int], *, method: str = "paper", lens
     (draws, cameras, 3, 3). Sums add across calls, so chunks of seeds can run apart.
     """
     from .correction import PaperCamera
-    from .uncertainty import CHI2_95, camera_uncertainty, dlt_jacobian, mahalanobis_squared, point_covariances
+    from .uncertainty import CHI2_95, camera_uncertainty, first_step_jacobian, mahalanobis_squared, point_covariances
 
     out = None
     centre_error, centre_cov = [], []
@@ -348,7 +348,7 @@ def propagation_monte_carlo(seeds: Sequence[int], *, method: str = "paper", lens
                 errs, covs = [], []
                 for c, (cam, truth) in enumerate(zip(model.cameras, (data.left, data.right))):
                     world, uv = data.calibration.view(c)
-                    J = dlt_jacobian(world[cam.central], uv[cam.central], cam.M_initial, "m34")
+                    J = first_step_jacobian(cam, world, uv)
                     errs.append(_centre(cam.M_initial) - truth.center)
                     covs.append(_centre_covariance(cam.M_initial, sigma**2 * J @ J.T))
                 centre_error.append(errs)

@@ -31,7 +31,11 @@ with the even terms ``m = (x^2, y^2, x^4, x^2 y^2, y^4)``,
 
 is bilinear in ``p3`` and ``c``; taking the products ``w_k = c_k p3`` as unknowns of
 their own makes it linear: 24 unknowns ``(p3, w_1..w_5)``, two equations per point,
-by linear least squares. Then ``M = [p1' + e_u p3; p2' + e_v p3; p3]``. The paper's
+by linear least squares. Four lens factors are tried (:data:`FACTOR_FAMILIES`: the five terms,
+the isotropic ``r^2, r^4``, ``r^2``, none), each where the points determine it, and the one
+whose leave-one-point-out prediction error of (R2) (PRESS, from the hat matrix: no refit) is
+smallest by a margin (:data:`PRESS_MARGIN`, richest first) is kept: with 26 points on two planes
+the five terms fit the points and nothing else. Then ``M = [p1' + e_u p3; p2' + e_v p3; p3]``. The paper's
 steps 2-3 (eqs. 6-8) follow from that camera unchanged (:mod:`.correction`,
 ``PaperOptions(first_step="radial")``).
 
@@ -61,18 +65,31 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from .errors import DegenerateConfigurationError, IllConditionedError
 from .linear import hartley_transforms
 from .validation import as_points, check_duplicates, check_not_coplanar, check_same_length
 
 __all__ = ["RadialFit", "fit_radial_alignment", "radial_jacobian", "estimate_centre", "alignment_system",
-           "MIN_RADIAL_POINTS", "FACTOR_TERMS", "CENTRE_DETERMINED", "MAX_RADIAL_CONDITION"]
+           "MIN_RADIAL_POINTS", "FACTOR_TERMS", "FACTOR_FAMILIES", "PRESS_MARGIN", "CENTRE_DETERMINED", "MAX_RADIAL_CONDITION"]
 
 #: Unknowns of (R2) are 24 (p3 and five products): at least 12 points, two equations each.
 MIN_RADIAL_POINTS = 12
 #: Exponents ``(i, j)`` of ``x^i y^j`` in the lens factor ``g = 1 + sum c_k x^i y^j`` of (R2).
 FACTOR_TERMS = ((2, 0), (0, 2), (4, 0), (2, 2), (0, 4))
+#: The lens factors (R2) tries, richest first, each term a sum of ``(coefficient, i, j)`` monomials: the five
+#: even terms; the isotropic ``r^2, r^4``; ``r^2``; none. A target that does not determine a family's
+#: 4 (1 + terms) unknowns (a few points on two planes) falls back to the next.
+FACTOR_FAMILIES = (
+    tuple(((1.0, i, j),) for i, j in FACTOR_TERMS),
+    (((1.0, 2, 0), (1.0, 0, 2)), ((1.0, 4, 0), (2.0, 2, 2), (1.0, 0, 4))),
+    (((1.0, 2, 0), (1.0, 0, 2)),),
+    (),
+)
+#: A simpler lens factor of (R2) replaces a richer one only when its PRESS is smaller by this factor: noise
+#: alone (every factor fits a lens-free camera as well) does not flip the choice from draw to draw.
+PRESS_MARGIN = 1.25
 #: (R1)'s system is refused when its second smallest singular value is below the largest over this
 #: (a null space of dimension > 1: the constraint does not determine ``p1', p2'``); so is (R2)'s
 #: design beyond this condition number.
@@ -93,8 +110,9 @@ class RadialFit:
         points have positive depth.
     centre : ndarray (2,)
         The centre of distortion ``e`` used.
-    factor : ndarray (5,)
-        ``c`` of the lens factor ``g`` of (R2) (in the scaled pixel ``(x, y)``), ``w_k . p3 / |p3|^2``.
+    factor : ndarray (k,)
+        ``c`` of the lens factor ``g`` of (R2) (in the scaled pixel ``(x, y)``), ``w_k . p3 / |p3|^2``, one per
+        term of the family used (:data:`FACTOR_FAMILIES`).
     scale : float
         ``s``, the RMS distance of the pixels from ``e``: ``(x, y) = (u - e) / s``.
     world_transform : ndarray (4, 4)
@@ -107,6 +125,9 @@ class RadialFit:
         Of (R1)'s system, largest first.
     sign : float
         +1 or -1: the sign that put the points in front.
+    family : int
+        Which of :data:`FACTOR_FAMILIES` (R2) used: the one of smallest PRESS among those the points
+        determine.
     """
 
     M: np.ndarray
@@ -118,6 +139,7 @@ class RadialFit:
     w: np.ndarray
     singular_values: np.ndarray
     sign: float
+    family: int = 0
 
 
 def _frames(world: np.ndarray, image: np.ndarray, centre: np.ndarray):
@@ -134,20 +156,22 @@ def alignment_system(Xh: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return np.hstack([xy[:, 1:2] * Xh, -xy[:, 0:1] * Xh])
 
 
-def _factor_terms(xy: np.ndarray):
-    """``m(x, y)`` of (R2) and its derivatives along x and y, each ``(N, 5)``."""
-    x, y = xy[:, :1], xy[:, 1:]
-    i = np.array([e[0] for e in FACTOR_TERMS], dtype=float)
-    j = np.array([e[1] for e in FACTOR_TERMS], dtype=float)
-    m = x**i * y**j
-    mx = i * x**np.maximum(i - 1, 0) * y**j
-    my = j * x**i * y**np.maximum(j - 1, 0)
+def _factor_terms(xy: np.ndarray, family: int = 0):
+    """``m(x, y)`` of (R2)'s lens-factor family and its derivatives along x and y, each ``(N, k)``."""
+    x, y = xy[:, 0], xy[:, 1]
+    terms = FACTOR_FAMILIES[family]
+    m, mx, my = (np.zeros((len(xy), len(terms))) for _ in range(3))
+    for k, term in enumerate(terms):
+        for c, i, j in term:
+            m[:, k] += c * x**i * y**j
+            mx[:, k] += c * i * x**max(i - 1, 0) * y**j
+            my[:, k] += c * j * x**i * y**max(j - 1, 0)
     return m, mx, my
 
 
-def _depth_system(Xh: np.ndarray, xy: np.ndarray):
-    """(R2)'s ``2N x 24`` design ``C`` (u rows, then v rows) and its per-point block ``K = [X, m_k X]``."""
-    m, _, _ = _factor_terms(xy)
+def _depth_system(Xh: np.ndarray, xy: np.ndarray, family: int = 0):
+    """(R2)'s ``2N x 4(1 + k)`` design ``C`` (u rows, then v rows) and its per-point block ``K = [X, m_k X]``."""
+    m, _, _ = _factor_terms(xy, family)
     K = np.hstack([Xh] + [m[:, k:k + 1] * Xh for k in range(m.shape[1])])
     return np.vstack([xy[:, :1] * K, xy[:, 1:] * K]), K
 
@@ -190,7 +214,7 @@ def fit_radial_alignment(world, image, centre) -> RadialFit:
         Too few points, coplanar points (one face: (R1) has two more zero singular values), every
         pixel on one line through ``e``.
     IllConditionedError
-        (R1) or (R2) does not determine its unknowns.
+        (R1) does not determine its unknowns, or (R2) does not even without a lens factor.
     """
     world, image, centre = _check(world, image, centre, "R1")
     Xh, xy, Tw, scale = _frames(world, image, centre)
@@ -200,19 +224,43 @@ def fit_radial_alignment(world, image, centre) -> RadialFit:
             f"world/image: the radial alignment constraint (R1) has a null space of dimension > 1 (condition "
             f"{s[0] / max(s[-2], 1e-300):.2e}); these points do not determine the camera's first two rows")
     p = vt[-1]
-    C, _ = _depth_system(Xh, xy)
     b = np.concatenate([Xh @ p[:4], Xh @ p[4:]])
-    sc = np.linalg.svd(C, compute_uv=False)
-    if not sc[-1] > sc[0] / MAX_RADIAL_CONDITION:
+    family, w, condition = None, None, np.inf
+    best = np.inf
+    for k in range(len(FACTOR_FAMILIES)):
+        C, _ = _depth_system(Xh, xy, k)
+        sc = np.linalg.svd(C, compute_uv=False)
+        condition = min(condition, sc[0] / max(sc[-1], 1e-300))
+        if not sc[-1] > sc[0] / MAX_RADIAL_CONDITION:
+            continue
+        press, wk = _press(C, b)
+        if family is None or (press * PRESS_MARGIN < best and best > 1e-20 * (b @ b)):  # exact data: all fit
+            best, family, w = press, k, wk
+    if family is None:
         raise IllConditionedError(
-            f"world/image: the depth equations (R2) do not determine p3 and the lens factor (condition "
-            f"{sc[0] / max(sc[-1], 1e-300):.2e}); add points that spread over the image and in depth")
-    w = np.linalg.lstsq(C, b, rcond=None)[0]
+            f"world/image: the depth equations (R2) do not determine p3 even without a lens factor (condition "
+            f"{condition:.2e}); add points that spread over the image and in depth")
     q = w[:4]
     sign = 1.0 if np.sign(Xh @ q).sum() >= 0 else -1.0
     M = sign * (_unscale(centre, scale) @ np.vstack([p[:4], p[4:], q]) @ Tw)
     factor = w[4:].reshape(-1, 4) @ q / (q @ q)
-    return RadialFit(M, centre, factor, scale, Tw, p, w, s, sign)
+    return RadialFit(M, centre, factor, scale, Tw, p, w, s, sign, family)
+
+
+def _press(C: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
+    """Least squares of ``C w = b`` (u rows, then v rows, as :func:`_depth_system`) and its leave-one-point-out
+    prediction error (PRESS): each point's two residuals as if it had been left out, ``(I - H_ii)^-1 r_i`` with
+    ``H_ii`` its 2x2 block of the hat matrix, summed in squares."""
+    n = len(C) // 2
+    Q, R = np.linalg.qr(C)
+    w = scipy.linalg.solve_triangular(R, Q.T @ b)
+    r = b - C @ w
+    Qi = np.stack([Q[:n], Q[n:]], axis=1)  # (n, 2, k): the hat matrix's 2x2 blocks are Q_i Q_i^T
+    H = np.einsum("nak,nbk->nab", Qi, Qi)
+    with np.errstate(all="ignore"):
+        e = np.linalg.solve(np.eye(2) - H, np.column_stack([r[:n], r[n:]])[:, :, None])[:, :, 0]
+    press = float((e**2).sum())
+    return (press if np.isfinite(press) else np.inf), w
 
 
 def _unscale(centre: np.ndarray, scale: float) -> np.ndarray:
@@ -245,8 +293,8 @@ def radial_jacobian(world, image, fit: RadialFit) -> np.ndarray:
     gy = np.hstack([Xh, zeros]) * r1[:, None] + A * (Xh @ p[:4])[:, None]
     dp = -pinv @ np.vstack([gx, gy]).T / scale  # (8, 2N): per pixel coordinate of the caller
     # (R2): C w = b, b = (X . p1', X . p2')
-    C, K = _depth_system(Xh, xy)
-    m, mx, my = _factor_terms(xy)
+    C, K = _depth_system(Xh, xy, fit.family)
+    m, mx, my = _factor_terms(xy, fit.family)
     G_inv = np.linalg.inv(C.T @ C)
     r2 = np.concatenate([Xh @ p[:4], Xh @ p[4:]]) - C @ w
     B = np.zeros((2 * n, 8))

@@ -53,7 +53,7 @@ from .radial import fit_radial_alignment, radial_jacobian
 from .triangulation import triangulate
 from .validation import as_points
 
-__all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "world_frame", "in_frame", "point_covariances", "mahalanobis_squared",
+__all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "world_frame", "in_frame", "first_step_jacobian", "point_covariances", "mahalanobis_squared",
            "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95"]
 
 
@@ -228,9 +228,11 @@ def _axis_terms(poly, uv):
     return D, ds / poly.scaling.su, dt / poly.scaling.sv
 
 
-def _first_step_jacobian(camera, world: np.ndarray, pixels: np.ndarray, formulation: str) -> np.ndarray:
+def first_step_jacobian(camera, world, pixels, formulation: str | None = None) -> np.ndarray:
     """``d vec(M_initial) / d z`` of step 1: the DLT of the central points embedded in the columns of all the
     pixels, or the radial alignment of every point (:func:`~stereocal.radial.radial_jacobian`)."""
+    world, pixels = as_points(world, "world", 3), as_points(pixels, "pixels", 2)
+    formulation = formulation or camera.formulation
     n = len(world)
     if camera.first_step == "radial":
         fit = fit_radial_alignment(world, pixels, camera.distortion_centre)
@@ -247,7 +249,7 @@ def _paper_jacobian(camera, world: np.ndarray, pixels: np.ndarray, formulation: 
     """``d phi / d z`` of the paper's method (Section 4, steps 1-3) for one camera; see the module docstring."""
     n = len(world)
     u, v = pixels[:, 0], pixels[:, 1]
-    J1 = _first_step_jacobian(camera, world, pixels, formulation)
+    J1 = first_step_jacobian(camera, world, pixels, formulation)
     Pu, Pv = _projection_gradients(camera.M_initial, world)
     ideal = np.column_stack([(np.column_stack([world, np.ones(n)]) @ camera.M_initial[k]) for k in range(3)])
     targets = (ideal[:, 0] / ideal[:, 2] - u, ideal[:, 1] / ideal[:, 2] - v)

@@ -17,6 +17,12 @@ otherwise. No sentence of the study says "better" or "worse" on any other basis.
 
 The bootstrap is :func:`~stereocal.evaluation.paired_bootstrap`, from an
 explicit seed.
+
+A failure counts as a failure: a method that could not be fitted on a seed (NaN) would otherwise drop
+that seed from the pair, and a method that fails more often could score better. A comparison records how
+many seeds (or points) it lost to a failure of either method (``failed``), and one that lost any gets no
+verdict. On real data a point that neither method reconstructs (seen by one camera only) is not a
+test point, not a failure.
 """
 
 from __future__ import annotations
@@ -60,11 +66,13 @@ class Comparison:
     ratio: bool = True
     draw_low: float = math.nan
     draw_high: float = math.nan
+    failed: int = 0
 
     @property
     def verdict(self) -> str:
-        """:func:`verdict_of` for a ratio; empty for a plain measurement."""
-        return verdict_of(self.low, self.high) if self.ratio else ""
+        """:func:`verdict_of` for a ratio; empty for a plain measurement, and for a ratio that lost seeds or
+        points to a failure of either method (``failed``)."""
+        return verdict_of(self.low, self.high) if self.ratio and not self.failed else ""
 
 
 def _paired(a, b, what: str):
@@ -78,32 +86,36 @@ def compare_seeds(a, b, *, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
     """Ratio of the mean of ``a`` to the mean of ``b`` over seeds (per-seed errors of two methods,
     NaN where a method failed), with a paired bootstrap over the seeds."""
     a, b = _paired(a, b, "compare_seeds")
+    failed = int((~np.isfinite(a) | ~np.isfinite(b)).sum())
     r = paired_bootstrap(a, b, n_boot=n_boot, seed=seed, stat="mean")
-    return Comparison(r["ratio"], r["low"], r["high"], r["n"], "ratio of mean errors over seeds")
+    return Comparison(r["ratio"], r["low"], r["high"], r["n"], "ratio of mean errors over seeds", failed=failed)
 
 
 def compare_points(a, b, *, draws_a=None, draws_b=None, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
     """Ratio of the RMS of ``a`` to that of ``b`` (per-point errors on the same points), with a paired
     bootstrap over the points and, given the RMS of each fold draw of both, the ratio's range over draws."""
     a, b = _paired(a, b, "compare_points")
+    failed = int((np.isfinite(a) != np.isfinite(b)).sum())
     r = paired_bootstrap(a, b, n_boot=n_boot, seed=seed, stat="rms")
     lo = hi = math.nan
     if draws_a is not None and len(draws_a) > 1:
         per_draw = np.asarray(draws_a, dtype=float) / np.asarray(draws_b, dtype=float)
         lo, hi = float(np.nanmin(per_draw)), float(np.nanmax(per_draw))
     return Comparison(r["ratio"], r["low"], r["high"], r["n"], "ratio of RMS held-out errors over points",
-                      draw_low=lo, draw_high=hi)
+                      draw_low=lo, draw_high=hi, failed=failed)
 
 
 def mean_over_seeds(x, *, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
     """The mean of a per-seed quantity with a 95 % bootstrap interval over the seeds (no verdict)."""
     x = np.asarray(x, dtype=float)
+    failed = int((~np.isfinite(x)).sum())
     x = x[np.isfinite(x)]
     if len(x) < 2:
         raise InputError("mean_over_seeds: needs at least two finite values")
     idx = np.random.default_rng(seed).integers(0, len(x), size=(n_boot, len(x)))
     lo, hi = np.percentile(x[idx].mean(axis=1), [2.5, 97.5])
-    return Comparison(float(x.mean()), float(lo), float(hi), int(len(x)), "mean over seeds", ratio=False)
+    return Comparison(float(x.mean()), float(lo), float(hi), int(len(x)), "mean over seeds", ratio=False,
+                      failed=failed)
 
 
 def relation(verdict: str, lower: str = "better than", higher: str = "worse than",

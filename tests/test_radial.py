@@ -21,7 +21,7 @@ from stereocal.methods import camera_from_dict, fit_method
 from stereocal.radial import (CENTRE_DETERMINED, FACTOR_TERMS, MIN_RADIAL_POINTS, alignment_system, estimate_centre,
                               fit_radial_alignment, radial_jacobian)
 from stereocal.scene import Scenario, generate
-from stereocal.uncertainty import camera_uncertainty
+from stereocal.uncertainty import camera_uncertainty, point_covariances
 
 RTOL = 1e-9
 
@@ -141,32 +141,25 @@ def test_jacobian_matches_finite_differences(default):
 
 
 def test_propagated_covariance_matches_monte_carlo():
-    """The first-order covariance of a projected point (through the whole method at fixed orders) against the
-    spread of 300 noisy calibrations of the lens-free rig."""
+    """The first-order covariance of reconstructed points (through the whole method at fixed orders, the
+    calibration's share: the test pixels are exact) against the spread of 200 noisy calibrations of the
+    lens-free rig. (M alone is not compared: M and the polynomials share a gauge, notebook 08.)"""
     base = generate(Scenario(noise_sigma=0.0, n_test=0, distortion_left=Distortion(), distortion_right=Distortion()))
-    world, clean = base.calibration.view(0)
-    world, clean = world[::4], clean[::4]
+    cal = base.calibration.subset(np.arange(0, len(base.calibration), 4))
+    probe = base.test.subset([3, 40, 120])
     size = base.scenario.image_size
-    options = PaperOptions(first_step="radial", formulation="normalized")
     sigma = 0.5
-    cam = fit_paper_camera(world, clean, image_size=size, orders=(2, 2), options=options)
-    probe = world[[3, 40, 120]]
+    model = fit_method("radial", cal, image_size=size, orders=(2, 2, 2, 2))
+    uncs = [camera_uncertainty(c, *cal.view(k), sigma) for k, c in enumerate(model.cameras)]
+    _, cov = point_covariances(model, uncs, probe.pixels, sigma_obs=0.0)
     rng = np.random.default_rng(28)
     draws = []
-    for _ in range(300):
-        noisy = clean + rng.normal(0, sigma, clean.shape)
-        draws.append(project(fit_paper_camera(world, noisy, image_size=size, orders=(2, 2), options=options).M, probe))
+    for _ in range(200):
+        noisy = cal.__class__(cal.world, *(p + rng.normal(0, sigma, p.shape) for p in cal.pixels))
+        draws.append(fit_method("radial", noisy, image_size=size, orders=(2, 2, 2, 2)).reconstruct_points(probe))
     spread = np.std(np.array(draws), axis=0)
-    unc = camera_uncertainty(cam, world, clean, sigma)
-    JM = unc.covariance[:12, :12]
-    Xh = np.column_stack([probe, np.ones(len(probe))])
-    depth = Xh @ cam.M[2]
-    for axis in range(2):
-        g = np.zeros((len(probe), 12))
-        g[:, 4 * axis:4 * axis + 4] = Xh / depth[:, None]
-        g[:, 8:] = -((Xh @ cam.M[axis]) / depth**2)[:, None] * Xh
-        predicted = np.sqrt(np.einsum("ij,jk,ik->i", g, JM, g))
-        assert np.allclose(predicted, spread[:, axis], rtol=0.15), (predicted, spread[:, axis])
+    predicted = np.sqrt(np.diagonal(cov, axis1=1, axis2=2))
+    assert np.allclose(predicted, spread, rtol=0.2), (predicted, spread)
 
 
 @pytest.mark.parametrize("shift, scale", [(1e4, 1.0), (0.0, 1e-3), (0.0, 1e3), (1e4, 1e-3)])

@@ -22,7 +22,7 @@ from .settings import EXTENTS, LENSES, NOISES, OFF_FACES, REAL, UNCERTAINTY, UNC
 __all__ = ["RowSpec", "ROW_COLUMNS", "row_specs", "compute_rows", "LABELS"]
 
 ROW_COLUMNS = ["id", "finding", "quantity", "setting", "statistic", "estimate", "low", "high", "n", "scheme",
-               "verdict", "draw_low", "draw_high", "n_points"]
+               "verdict", "draw_low", "draw_high", "n_points", "n_failed"]
 
 #: How each method label reads in a quantity.
 LABELS = {"linear": "linear (normalised DLT)", "linear_m34": "linear (the paper's m34 DLT)",
@@ -99,6 +99,7 @@ def _synthetic_rows() -> list[RowSpec]:
         ("centre_error_refit", "camera-centre error of the refitted M (mm, mean of both cameras)"))]
     rows.append(RowSpec("mechanism", "lens-1", "opencv", None, "centre_error_refit",
                         what="camera-centre error of OpenCV's M (mm, mean of both cameras)"))
+    rows += _radial_rows()
     for noise in NOISES:
         if noise == 0:  # no noise, every seed the same: the floors of the methods themselves
             rows += [RowSpec("noise", "noise-0", m) for m in ("linear", "paper", "improved", "tsai", "opencv")]
@@ -120,6 +121,25 @@ def _synthetic_rows() -> list[RowSpec]:
                             what=f"total-degree basis / tensor basis, orders {p}/{p}, scaled pixels"))
         rows += [RowSpec("basis and scaling", "basis", f"paper_{b}_raw_{p}", f"paper_{b}_image_{p}",
                          what=f"raw pixels / scaled pixels, {b} basis, orders {p}/{p}") for b in ("tensor", "total")]
+    return rows
+
+
+#: Issue 28: the radial first step against the paper's method, the improved variant, OpenCV and the floor.
+_RADIAL_PAIRS = [("radial", "paper"), ("radial", "improved"), ("radial", "opencv"), ("radial", "oracle"),
+                 ("radial", "linear")]
+
+
+def _radial_rows() -> list[RowSpec]:
+    rows = []
+    for key in ([f"lens-{lens:g}" for lens in LENSES] + [f"noise-{n:g}" for n in NOISES if n]
+                + [f"off-{d:g}" for d in OFF_FACES] + [f"extent-{e:g}" for e in EXTENTS] + ["spacing-40", "fig4"]):
+        rows += _ratio_rows("radial first step", key, _RADIAL_PAIRS)
+    rows.append(RowSpec("radial first step", "noise-0", "radial"))
+    rows += [RowSpec("radial first step", "lens-1", "radial", None, s, what=w) for s, w in (
+        ("centre_error_initial", "camera-centre error of the radial first step's M (mm, mean of both cameras)"),
+        ("centre_error_refit", "camera-centre error of the radial method's refitted M (mm, mean of both cameras)"))]
+    rows.append(RowSpec("radial first step", "lens-1", "improved", None, "centre_error_refit",
+                        what="camera-centre error of the improved variant's M (mm, mean of both cameras)"))
     return rows
 
 
@@ -145,8 +165,9 @@ def _real_rows() -> list[RowSpec]:
         if r.split is not None or r.cameras is not None:
             methods = ["paper", "improved", "tsai_full", "opencv"]
         rows += [RowSpec("real data", key, m, "linear", "held_out") for m in methods]
-        rows += [RowSpec("real data", key, m, "opencv", "held_out") for m in ("paper", "improved")]
+        rows += [RowSpec("real data", key, m, "opencv", "held_out") for m in ("paper", "improved", "radial")]
         rows.append(RowSpec("real data", key, "improved", "paper", "held_out"))
+        rows += [RowSpec("real data", key, "radial", b, "held_out") for b in ("paper", "improved", "linear")]
     return rows
 
 
@@ -167,9 +188,9 @@ def _uncertainty_rows() -> list[RowSpec]:
                                 what=f"{LABELS.get(m, m)}: share of test points inside their propagated 95 % ellipsoid"))
             rows += [RowSpec("uncertainty", key, m, None, f"pt:{stat}", what=f"{LABELS.get(m, m)}: {text}")
                      for stat, text in _POINT_STATISTICS.items()]
-        if "paper" in u.methods:
+        for m in (m for m in u.methods if m in ("paper", "radial")):
             for side in "LR":
-                rows += [RowSpec("uncertainty", key, "paper", None, f"centre_{what}_{side}",
+                rows += [RowSpec("uncertainty", key, m, None, f"centre_{what}_{side}",
                                  what=f"camera {side}, first step's camera centre: {text}")
                          for what, text in (("error", "mean error (mm)"), ("sd", "propagated standard deviation (mm)"),
                                             ("ex", "mean X error (mm): its bias"), ("ey", "mean Y error (mm)"),
@@ -242,7 +263,7 @@ def _seed_values(seeds: pd.DataFrame, setting, method, statistic) -> pd.Series:
 
 def _row(spec: RowSpec, runs: dict) -> dict:
     base = {"id": spec.id, "finding": spec.finding, "quantity": spec.quantity, "setting": setting_text(spec.setting),
-            "draw_low": math.nan, "draw_high": math.nan, "n_points": math.nan}
+            "draw_low": math.nan, "draw_high": math.nan, "n_points": math.nan, "n_failed": 0}
     if spec.setting in REAL:
         pts, draws = runs["points"], runs["draws"]
         here = pts[pts["setting"] == spec.setting]
@@ -256,7 +277,7 @@ def _row(spec: RowSpec, runs: dict) -> dict:
         n = len(da) if scheme == "repeated k-fold" else c.n
         return {**base, "statistic": c.statistic, "estimate": c.estimate, "low": c.low, "high": c.high, "n": n,
                 "scheme": scheme, "verdict": c.verdict, "draw_low": c.draw_low, "draw_high": c.draw_high,
-                "n_points": c.n}
+                "n_points": c.n, "n_failed": c.failed}
     if spec.statistic.startswith("pt:"):
         u = runs["uncertainty"]
         here = u[(u["setting"] == spec.setting) & (u["method"] == spec.a)]
@@ -276,7 +297,7 @@ def _row(spec: RowSpec, runs: dict) -> dict:
         c = compare_seeds(a.to_numpy(), b.to_numpy())
         statistic = c.statistic if spec.statistic == "mean_dist" else f"ratio of means over seeds of {spec.statistic}"
     return {**base, "statistic": statistic, "estimate": c.estimate, "low": c.low, "high": c.high, "n": c.n,
-            "scheme": "seeds", "verdict": c.verdict}
+            "scheme": "seeds", "verdict": c.verdict, "n_failed": c.failed}
 
 
 def compute_rows(runs: dict, specs=None) -> pd.DataFrame:

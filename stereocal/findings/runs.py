@@ -117,7 +117,8 @@ def uncertainty_records(key: str, seeds) -> tuple[list[dict], list[dict]]:
     setting = UNCERTAINTY[key]
     per_draw, per_point = [], []
     for method in setting.methods:
-        options = {"orders": (4, 4, 4, 4), "n_central": setting.n_central} if method == "paper" else {}
+        options = ({"orders": (4, 4, 4, 4), "n_central": setting.n_central} if method == "paper" else
+                   {"orders": (4, 4, 4, 4)} if method == "radial" else {})
         for seed in seeds:
             r = propagation_monte_carlo([seed], method=method, lens=setting.lens, **options)
             per_draw.append({"setting": key, "seed": int(seed), "method": method, "statistic": "coverage95",

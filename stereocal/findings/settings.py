@@ -141,6 +141,8 @@ UNCERTAINTY = {s.key: s for s in (
     UncertaintySetting("unc-lens-1", 1.0, 200),
     UncertaintySetting("unc-lens-0-n100", 0.0, 200, ("paper",), 100),
     UncertaintySetting("unc-lens-1-n100", 1.0, 200, ("paper",), 100),
+    UncertaintySetting("unc-lens-0-radial", 0.0, 200, ("radial",)),
+    UncertaintySetting("unc-lens-1-radial", 1.0, 200, ("radial",)),
 )}
 #: Draws of an uncertainty setting run together in one task.
 UNCERTAINTY_CHUNK = 50

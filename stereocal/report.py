@@ -26,6 +26,7 @@ from .uncertainty import mahalanobis_squared, point_covariances, rig_uncertainti
 from .validation import DuplicatePointsError, as_image_sizes
 
 __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibration_report", "format_report",
+           "origin_distance", "ORIGIN_DEPENDENT", "FAR_ORIGIN",
            "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region"]
 
 FORMAT = "stereocal-calibration/1"
@@ -36,6 +37,12 @@ OPTIONAL_METHODS = ("improved", "radial", "tsai_full", "opencv_k1", "opencv_tilt
 #: weighs its steps: the cheap linear fits come first and would make an unweighted bar's estimate far off.
 FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "radial": 30, "tsai": 6, "tsai_full": 20, "opencv": 25, "opencv_k1": 15,
             "opencv_tilted": 35}
+#: Methods whose results depend on where the world origin lies (m34 = 1, eq. 5), and the origin's distance from the
+#: calibration points (in target sizes, :func:`origin_distance`) beyond which the report warns: on the study's rig
+#: the paper's held-out error grows by 17 % at 0.25, 42 % at 0.5, 2.1 times at 1 and 16 times at 3 (4 seeds; the
+#: improved variant's by 2 % at 1, 16 % at 10, 2.1 times at 100).
+ORIGIN_DEPENDENT = ("paper", "improved")
+FAR_ORIGIN = 0.5
 #: In-sample RMS above the DLT's by more than this (relative) is flagged.
 _WORSE_THAN_DLT = 1e-6
 
@@ -276,7 +283,8 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
               "cameras": list(points.names), "image_size": [list(s) for s in sizes],
               "unit": "px" if points.n_cameras == 1 else "world",
               "evaluation": {"scheme": "test set", "n_test": len(test)} if test is not None else scheme.to_dict(),
-              "linear_diagnostics": diagnostics, "notes": [], "methods": {}, "pixel_sigma_given": pixel_sigma is not None}
+              "linear_diagnostics": diagnostics, "notes": [], "methods": {}, "pixel_sigma_given": pixel_sigma is not None,
+              "origin_distance": origin_distance(points.world)}
     for name in methods:
         opts = {"orders": tuple(orders)} if orders is not None and name == "paper" else {}
         result["methods"][name] = _method_entry(name, points, sizes=sizes, scheme=scheme, test=test,
@@ -298,7 +306,22 @@ def _notes(result: dict, points) -> list[str]:
     if mirrored and rotation:
         notes.append(f"the world frame is left-handed relative to the image of camera(s) {', '.join(mirrored)}: "
                      f"{', '.join(rotation)} fitted with Z mirrored (Z -> -Z) and mapped back")
+    exempt = [m for m in result["methods"] if m in ORIGIN_DEPENDENT]
+    distance = result["origin_distance"]
+    if exempt and distance > FAR_ORIGIN:
+        notes.append(f"the world origin lies {distance:.3g} target sizes from the calibration points' centroid (the "
+                     f"size: their bounding box's diagonal); {', '.join(exempt)} fix m34 = 1, the origin's depth (eq. 5), "
+                     "so their results depend on where it lies (on the study's rig the paper's held-out error grows "
+                     "1.4 times at 0.5 target sizes, 2.1 times at 1 and 16 times at 3; the improved variant's 1.02 "
+                     "times at 1 and 1.16 at 10): move the origin into the target, or use radial, which does not "
+                     "depend on it")
     return notes
+
+
+def origin_distance(world) -> float:
+    """How far the world origin lies from the points: ``|centroid| / diagonal of their bounding box``."""
+    world = np.asarray(world, dtype=float)
+    return float(np.linalg.norm(world.mean(axis=0)) / np.linalg.norm(np.ptp(world, axis=0)))
 
 
 def format_report(result: dict) -> list[str]:

@@ -108,3 +108,22 @@ def test_georeferenced_metres_through_the_command_line(rig, tmp_path):
             assert b[key] * 1000 == pytest.approx(a[key], rel=1e-3), (method, key)
         if "coverage95" in a:
             assert b["coverage95"] == a["coverage95"]
+
+
+def test_report_says_how_far_the_origin_lies(rig):
+    """The exemptions' report gives the origin's distance from the points in target sizes, and warns beyond
+    FAR_ORIGIN; the invariant methods alone get no warning."""
+    from stereocal.report import FAR_ORIGIN, calibration_report, origin_distance
+
+    cal = rig.calibration.subset(np.arange(0, len(rig.calibration), 3))
+    diagonal = np.linalg.norm(np.ptp(cal.world, axis=0))
+    centre = cal.world.mean(axis=0)
+    assert origin_distance(cal.world) == pytest.approx(np.linalg.norm(centre) / diagonal)
+    far = cal.with_world(cal.world - centre + np.array([2 * FAR_ORIGIN * diagonal, 0.0, 0.0]))
+    near = cal.with_world(cal.world - centre + np.array([0.5 * FAR_ORIGIN * diagonal, 0.0, 0.0]))
+    for points, warned in ((far, True), (near, False)):
+        result = calibration_report(points, image_size=(3026, 2166), methods=("linear", "paper"), folds=2, repeats=1)
+        assert result["origin_distance"] == pytest.approx(2 * FAR_ORIGIN if warned else 0.5 * FAR_ORIGIN)
+        assert any("m34 = 1" in n for n in result["notes"]) == warned
+    result = calibration_report(far, image_size=(3026, 2166), methods=("linear", "radial"), folds=2, repeats=1)
+    assert not any("m34 = 1" in n for n in result["notes"])

@@ -6,7 +6,10 @@ A *camera model* is anything with a 3x4 projection matrix ``M`` and a method
 method, lens undistortion for Tsai, OpenCV and the true cameras), plus
 ``to_dict()`` for JSON; models with a forward lens model also have
 ``project(world)``. A :class:`RigModel` holds one per camera and reconstructs
-3-D points by correcting every image and triangulating (eq. 9).
+3-D points by correcting every image and triangulating (eq. 9), unless the
+cameras' class reconstructs a rig itself (a classmethod ``reconstruct_rig(cameras,
+pixels, degenerate=...)``: the Soloff polynomial, which has no ideal image, and
+whose ``M`` only starts its triangulation).
 
 Methods are fitted by name with :func:`fit_method`:
 
@@ -19,6 +22,7 @@ Methods are fitted by name with :func:`fit_method`:
 ``opencv``         ``cv2.calibrateCamera``, full Brown-Conrady model
 ``opencv_k1``      ``cv2.calibrateCamera`` with k1 only (a Tsai-like reference)
 ``opencv_tilted``  ``cv2.calibrateCamera`` with the tilted-sensor model
+``soloff``         the Soloff volume polynomial (proPTV's 19 terms), see :mod:`.baselines.soloff`
 ``oracle``         the true cameras (synthetic data only): the noise floor
 =================  ============================================================
 
@@ -128,6 +132,8 @@ def camera_from_dict(d: dict):
             return PaperCamera.from_dict(d)
         if kind == "tsai":
             return baselines.TsaiCamera.from_dict(d)
+        if kind == "soloff":
+            return baselines.SoloffCamera.from_dict(d)
         if str(kind).startswith("opencv"):
             return baselines.OpenCVCamera.from_dict(d)
         if kind == "camera":
@@ -176,10 +182,13 @@ class RigModel:
         return tuple(o for c in self.cameras for o in c.orders)
 
     def orders_text(self, names=None) -> str:
-        """``"4/4, 4/4"`` (or ``"L 4/4, R 4/4"`` with camera names); empty without orders."""
-        if self.orders is None:
-            return ""
+        """``"4/4, 4/4"`` (or ``"L 4/4, R 4/4"`` with camera names); else the cameras' own ``describe()``
+        (the Soloff terms fitted), or empty."""
         names = names or [""] * len(self.cameras)
+        if self.orders is None:
+            if not all(hasattr(c, "describe") for c in self.cameras):
+                return ""
+            return ", ".join(f"{n} {c.describe()}".strip() for n, c in zip(names, self.cameras))
         return ", ".join(f"{n} {c.orders[0]}/{c.orders[1]}".strip() for n, c in zip(names, self.cameras))
 
     def reconstruct(self, *pixels, degenerate: str = "raise") -> np.ndarray:
@@ -190,6 +199,10 @@ class RigModel:
         """
         if len(pixels) != len(self.cameras):
             raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(self.cameras)} cameras")
+        kinds = {type(c) for c in self.cameras}
+        own = getattr(kinds.pop(), "reconstruct_rig", None) if len(kinds) == 1 else None
+        if own is not None:  # a model that triangulates itself (the Soloff polynomial)
+            return own(self.cameras, [np.asarray(uv, dtype=float) for uv in pixels], degenerate=degenerate)
         corrected = []
         for cam, uv in zip(self.cameras, pixels):
             uv = np.asarray(uv, dtype=float)
@@ -293,11 +306,12 @@ def _registry() -> dict[str, Callable]:
         "opencv": _per_camera(opencv, rotation=True),
         "opencv_k1": _per_camera(lambda w, i, **kw: opencv(w, i, model="k1", **kw), rotation=True),
         "opencv_tilted": _per_camera(lambda w, i, **kw: opencv(w, i, model="tilted", **kw), rotation=True),
+        "soloff": _per_camera(baselines.fit_soloff_camera, rotation=False),
     }
 
 
 METHOD_NAMES = ("linear", "paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted",
-                "oracle")
+                "soloff", "oracle")
 
 
 def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigModel:

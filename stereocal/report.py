@@ -31,11 +31,11 @@ __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibra
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
 #: Accepted besides the defaults (slower, or for special lenses).
-OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1", "opencv_tilted")
+OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1", "opencv_tilted", "soloff")
 #: Relative cost of one fit of each method (measured on the study's sets), by which a progress bar
 #: weighs its steps: the cheap linear fits come first and would make an unweighted bar's estimate far off.
 FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "tsai": 6, "tsai_full": 20, "opencv": 25, "opencv_k1": 15,
-            "opencv_tilted": 35}
+            "opencv_tilted": 35, "soloff": 2}
 #: In-sample RMS above the DLT's by more than this (relative) is flagged.
 _WORSE_THAN_DLT = 1e-6
 
@@ -101,6 +101,7 @@ def _flags(name: str, entry: dict, diagnostics: list[dict], model: RigModel, poi
         return []
     flags = []
     for c, d in enumerate(diagnostics):
+        flags += [f"camera {d['camera']}: {w}" for w in getattr(model.cameras[c], "warnings", ())]
         if name in ("paper", "improved"):
             flag = _central_outlier(model.cameras[c], points, c, sizes[c])
             flags += [flag] if flag else []
@@ -109,6 +110,8 @@ def _flags(name: str, entry: dict, diagnostics: list[dict], model: RigModel, poi
             continue
         why = ("the correction makes the points consistent with the camera of its first step, fitted to the central "
                "points only (too few or too clustered, or a gross error among them)" if name in ("paper", "improved")
+               else "a perspective over the volume that a cubic polynomial cannot follow, or terms the target does "
+               "not determine" if name == "soloff"
                else "a tilted sensor or a view through a window, which this lens model cannot represent")
         flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
                      f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg ({why})")

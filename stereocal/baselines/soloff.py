@@ -371,7 +371,9 @@ def reconstruct_soloff(cameras, pixels, *, degenerate: str = "raise") -> np.ndar
         size = np.linalg.norm(step, axis=1)
         bad = ~np.isfinite(size)
         X[active[bad]] = np.nan
-        active = active[~bad & (size > _STEP_TOL * scale)]
+        # converged: a step below 1e-12 of the frame, or below the coordinates' own resolution
+        floor = np.maximum(_STEP_TOL * scale, 8 * np.finfo(float).eps * np.abs(X[active]).max(axis=1))
+        active = active[~bad & (size > floor)]
     if len(active):
         if degenerate == "raise":
             raise ConvergenceError(f"pixels: the Soloff triangulation did not converge for {len(active)} point(s) "

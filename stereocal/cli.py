@@ -1,4 +1,4 @@
-"""Command line: ``python -m stereocal calibrate | reconstruct | bench``.
+"""Command line: ``python -m stereocal calibrate | reconstruct | export | import | bench``.
 
 Errors in the input or the arguments end the program with a one-line message
 on stderr and exit code 2. ``calibrate`` exits 0 when at least one method
@@ -19,7 +19,7 @@ import numpy as np
 from .errors import DataFileError, StereocalError
 from .evaluation import evaluation_scheme
 from .polynomial import MAX_ORDER, check_order
-from .io import (check_output_path, read_json, read_observations_csv, read_points_csv, write_columns_csv,
+from .io import (check_output_folder, check_output_path, read_json, read_observations_csv, read_points_csv, write_columns_csv,
                  write_json)
 from .report import DEFAULT_METHODS, FIT_COST, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report
 from .saved import COVARIANCE_COLUMNS, covariance_columns, read_calibration, reconstruct_observations
@@ -93,6 +93,36 @@ def _add_calibrate(sub) -> None:
     cal.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (np.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _add_transfer(sub) -> None:
+    from .formats import FORMATS
+
+    exp = sub.add_parser("export", help="write a saved calibration as a peer's camera files (OpenCV, OpenPTV, "
+                                         "proPTV's Soloff)")
+    exp.add_argument("calibration", help="JSON written by calibrate --json (or import)")
+    exp.add_argument("--method", required=True, help="which method's calibration to write")
+    exp.add_argument("--format", required=True, choices=FORMATS, help="the peer's format")
+    exp.add_argument("--out", required=True, metavar="DIR", help="folder for the files (created if missing)")
+    exp.add_argument("--pixel-size", type=_positive_float, metavar="MM", help="pixel pitch in mm (openptv)")
+    imp = sub.add_parser("import", help="read a peer's camera files into a calibration JSON for reconstruct")
+    imp.add_argument("files", nargs="+", help="the camera files, in camera order (opencv: one .yml per camera; "
+                                              "soloff: soloff_c<k>x.txt, soloff_c<k>y.txt and soloff_volume.txt)")
+    imp.add_argument("--format", required=True, choices=FORMATS, help="the peer's format")
+    imp.add_argument("--out", required=True, metavar="CALIB.json", help="output calibration JSON")
+    imp.add_argument("--image-size", nargs=2, type=_positive_int, metavar=("W", "H"),
+                     help="image width and height in pixels (soloff, openptv; OpenCV's files carry theirs)")
+    imp.add_argument("--pixel-size", type=_positive_float, metavar="MM", help="pixel pitch in mm (openptv)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m stereocal",
                      description="Polynomial camera calibration (Guo, Jiang & Wu 2008) and its baselines.")
@@ -105,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--method", required=True, help="which method's calibration to apply")
     rec.add_argument("--out", required=True, metavar="XYZ.csv", help="output CSV")
 
+    _add_transfer(sub)
     bench = sub.add_parser("bench", help="time the methods against cv2.calibrateCamera")
     bench.add_argument("--json", metavar="OUT.json", help="also write the timings as JSON")
     bench.add_argument("--repeats", type=_positive_int, default=7, help="timed runs per case (default 7)")
@@ -246,6 +277,41 @@ def _reconstruct(args) -> int:
     return 0
 
 
+def _export(args) -> int:
+    from .formats import export_calibration, output_names
+
+    check_output_folder(args.out, [], inputs=[args.calibration])  # before reading: a file in the folder's place
+    saved = read_calibration(read_json(args.calibration), args.calibration)
+    model = saved.model(args.method)
+    if args.pixel_size is not None and args.format != "openptv":
+        raise StereocalError(f"--pixel-size: only OpenPTV's files have a pixel size, not {args.format}'s")
+    check_output_folder(args.out, output_names(args.format, len(model.cameras)), inputs=[args.calibration])
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        lines = export_calibration(saved, args.method, args.format, args.out, pixel_size=args.pixel_size)
+    _print("\n".join([f"{args.method} written as {args.format} files to {args.out}:"] + [f"  {x}" for x in lines]))
+    return 0
+
+
+def _import(args) -> int:
+    from .formats import import_calibration
+
+    check_output_path(args.out, inputs=args.files, option="--out")
+    if args.format == "opencv" and args.image_size is not None:
+        raise StereocalError("--image-size: OpenCV's files give their image size (image_width, image_height)")
+    if args.pixel_size is not None and args.format != "openptv":
+        raise StereocalError(f"--pixel-size: only OpenPTV's files have a pixel size, not {args.format}'s")
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        result, lines = import_calibration(args.format, args.files, image_size=args.image_size,
+                                           pixel_size=args.pixel_size)
+    read_calibration(result, args.out)  # what reconstruct will read: valid as a whole before it is written
+    _write(write_json, args.out, result)
+    _print("\n".join([f"{len(lines)} camera(s) imported from {args.format} files to {args.out} (method "
+                       f"{args.format}):"] + [f"  {x}" for x in lines]))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; every failure ends with a one-line message on stderr, never a traceback
     (set ``STEREOCAL_DEBUG=1`` to see one for an internal error)."""
@@ -256,6 +322,10 @@ def main(argv: list[str] | None = None) -> int:
             return _calibrate(args)
         if args.command == "reconstruct":
             return _reconstruct(args)
+        if args.command == "export":
+            return _export(args)
+        if args.command == "import":
+            return _import(args)
         if args.command == "bench":
             from .bench import run_benchmark
 

@@ -23,7 +23,7 @@ from .points import MultiViewPoints
 __all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
            "replacing", "read_observations_csv", "write_columns_csv", "read_image", "read_csv_rows",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path",
-           "check_output_path", "MAX_JSON_BYTES", "output_path", "OUTPUT_DIR_ENV"]
+           "check_output_path", "check_output_folder", "MAX_JSON_BYTES", "output_path", "OUTPUT_DIR_ENV"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 
@@ -423,6 +423,17 @@ def check_output_path(path, *, inputs=(), option: str = "output") -> Path:
             pass
     except OSError as exc:
         raise DataFileError(f"{option}: cannot write to the folder {existing} of {path} ({exc.strerror})") from None
+    return out
+
+
+def check_output_folder(folder, names, *, inputs=(), option: str = "--out") -> Path:
+    """Refuse, before any work, an output folder that cannot hold ``names``: a file in its place, a folder in
+    the way of one of the files, an unwritable folder, or a file that is one of ``inputs``."""
+    out = Path(folder)
+    if out.exists() and not out.is_dir():
+        raise DataFileError(f"{option}: {folder} is a file; give a folder")
+    for name in names:
+        check_output_path(out / name, inputs=inputs, option=option)
     return out
 
 

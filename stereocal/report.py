@@ -277,6 +277,7 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
     diagnostics = linear_diagnostics(points)
     result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,
               "cameras": list(points.names), "image_size": [list(s) for s in sizes],
+              "world_box": [points.world.min(axis=0).tolist(), points.world.max(axis=0).tolist()],
               "unit": "px" if points.n_cameras == 1 else "world",
               "evaluation": {"scheme": "test set", "n_test": len(test)} if test is not None else scheme.to_dict(),
               "linear_diagnostics": diagnostics, "notes": [], "methods": {}, "pixel_sigma_given": pixel_sigma is not None}

@@ -21,6 +21,7 @@ from .evaluation import reprojection_residuals
 from .linear import normalize_projection
 from .methods import RigModel, camera_from_dict
 from .report import FORMAT
+from .validation import as_image_size, as_world_box
 
 __all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS", "COVARIANCE_COLUMNS",
            "covariance_columns"]
@@ -41,6 +42,8 @@ class SavedCalibration:
     failures: dict
     source: str
     uncertainties: dict = None
+    image_sizes: tuple | None = None
+    world_box: np.ndarray | None = None
 
     def model(self, method: str) -> RigModel:
         """The rig of ``method``, or :class:`InputError` saying why there is none."""
@@ -111,7 +114,26 @@ def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
         models[method] = _rig(method, entry, names, source)
         if entry["calibration"].get("uncertainty") is not None:
             uncertainties[method] = _uncertainties(method, entry["calibration"]["uncertainty"], models[method], source)
-    return SavedCalibration(names, models, failures, source, uncertainties)
+    sizes, box = _optional_geometry(obj, len(names), source)
+    return SavedCalibration(names, models, failures, source, uncertainties, sizes, box)
+
+
+def _optional_geometry(obj: dict, n: int, source: str) -> tuple:
+    """The image sizes (one per camera) and the calibrated box, where the file has them (``export`` needs them)."""
+    sizes = box = None
+    if obj.get("image_size") is not None:
+        try:
+            sizes = tuple(as_image_size(s) for s in obj["image_size"]) if isinstance(obj["image_size"], list) else ()
+        except StereocalError as exc:
+            _fail(source, "image_size", str(exc))
+        if len(sizes) != n:
+            _fail(source, "image_size", f"expected one [width, height] per camera ({n})")
+    if obj.get("world_box") is not None:
+        try:
+            box = as_world_box(obj["world_box"])
+        except StereocalError as exc:
+            _fail(source, "world_box", str(exc))
+    return sizes, box
 
 
 def _uncertainties(method: str, d, model: RigModel, source: str) -> list:

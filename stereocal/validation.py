@@ -8,7 +8,7 @@ from .errors import DegenerateConfigurationError, InputError
 from .numeric import median_last_axis, singular_values
 
 __all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
-           "check_duplicates", "check_not_coplanar", "check_image_spread", "DuplicatePointsError",
+           "check_duplicates", "check_not_coplanar", "check_image_spread", "DuplicatePointsError", "as_world_box",
            "MAX_IMAGE_SIDE"]
 
 
@@ -138,6 +138,14 @@ def as_rotation(values, name: str = "R") -> np.ndarray:
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
         raise InputError(f"{name}: must be a proper rotation matrix (orthonormal, det = +1)")
     return R
+
+
+def as_world_box(values, name: str = "world_box") -> np.ndarray:
+    """``[[xmin, ymin, zmin], [xmax, ymax, zmax]]`` as a ``(2, 3)`` array, positive extent on every axis."""
+    box = as_matrix(values, name, (2, 3))
+    if not (box[1] > box[0]).all():
+        raise InputError(f"{name}: expected a minimum below the maximum on every axis, got {box.tolist()}")
+    return box
 
 
 #: Largest image side accepted (px): well beyond any sensor, a bound on what an argument allocates.

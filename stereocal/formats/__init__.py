@@ -123,8 +123,8 @@ def _opencv_texts(saved, model, name: str) -> tuple[dict, list[str]]:
         back = opencv_yaml.loads(texts[file], file)[0]
         check = _file_deviation(back.project, cam, saved.world_box, size)
         lines.append(f"{file}: {who}, {how}" + (f"; read back by cv2.FileStorage and projected by cv2.projectPoints, "
-                                                f"largest deviation from {name} over a {GRID_STEPS}^3 grid of the "
-                                                f"calibrated box: {check}" if check else ""))
+                                                f"largest deviation from {name} over the {GRID_STEPS}^3 grid points of "
+                                                f"the calibrated box inside the image: {check}" if check else ""))
     return texts, lines
 
 
@@ -148,8 +148,8 @@ def _soloff_texts(saved, model, name: str) -> tuple[dict, list[str]]:
                 coefficients, comment=f"stereocal export: {name}, {who}, pixel {'u' if axis == 'x' else 'v'}")
         check = _file_deviation(lambda w: soloff_design(w) @ raw.T, cam, box, size)
         lines.append(f"{soloff_files.coefficient_name(k, 'x')}, {soloff_files.coefficient_name(k, 'y')}: {who}, {how}"
-                     + (f"; the file's polynomials (in its world frame), largest deviation from {name} over a "
-                        f"{GRID_STEPS}^3 grid of the calibrated box: {check}" if check else ""))
+                     + (f"; the file's polynomials (in its world frame), largest deviation from {name} over the "
+                        f"{GRID_STEPS}^3 grid points of the calibrated box inside the image: {check}" if check else ""))
     texts[soloff_files.VOLUME_NAME] = soloff_files.volume_text(_need(box, "calibrated box (world_box)", saved.source))
     lines.append(f"{soloff_files.VOLUME_NAME}: the calibrated box (proPTV's Vmin, Vmax)")
     return texts, lines

@@ -272,6 +272,7 @@ def _reconstruct(args) -> int:
            + (f"; {int(outside.sum())} outside the calibrated image region (the correction extrapolates there)"
               if outside is not None and outside.any() else "")
            + (f"; input column(s) renamed: {', '.join(renamed)}" if renamed else "")
+           + _undetermined_terms(saved.names, model)
            + ("" if result.get("covariance") is not None else
               f"; {args.method} has no propagated uncertainty: the covariance columns are empty"))
     return 0
@@ -310,6 +311,14 @@ def _import(args) -> int:
     _print("\n".join([f"{len(lines)} camera(s) imported from {args.format} files to {args.out} (method "
                        f"{args.format}):"] + [f"  {x}" for x in lines]))
     return 0
+
+
+def _undetermined_terms(names, model) -> str:
+    """What ``reconstruct`` says of a model fitted without some of its terms (the Soloff polynomial's)."""
+    dropped = [f"camera {n or 1}: {', '.join(c.dropped)}" for n, c in zip(names, model.cameras)
+               if getattr(c, "dropped", ())]
+    return ("; terms the calibration target did not determine are 0 (points off the target's surfaces depend on "
+            f"them): {'; '.join(dropped)}" if dropped else "")
 
 
 def main(argv: list[str] | None = None) -> int:

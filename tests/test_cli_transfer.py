@@ -46,9 +46,11 @@ def test_export_import_reconstruct_round_trip(calib_json, tmp_path, capsys, fmt,
     assert code == 0 and not err and "2 camera(s) imported" in out
     assert json.loads((tmp_path / "back.json").read_text())["format"] == "stereocal-calibration/1"
     for calib, name in ((calib_json, "a.csv"), (tmp_path / "back.json", "b.csv")):
-        code, _, err = run(["reconstruct", calib, "data/scenario_test.csv", "--method", method, "--out",
-                            tmp_path / name], capsys)
+        code, out, err = run(["reconstruct", calib, "data/scenario_test.csv", "--method", method, "--out",
+                              tmp_path / name], capsys)
         assert code == 0, err
+        # a Soloff fit without XYZ (the cube's faces do not determine it) says so wherever it is used
+        assert ("did not determine are 0" in out and "camera L: XYZ" in out) == (method == "soloff")
     a, b = _xyz(tmp_path / "a.csv"), _xyz(tmp_path / "b.csv")
     assert np.abs(a - b).max() < 1e-6
     truth = read_points_csv("data/scenario_test.csv").world

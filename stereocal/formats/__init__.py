@@ -86,12 +86,21 @@ def _need(value, what: str, source: str):
     return value
 
 
+def _undetermined(camera) -> str:
+    """A fitted camera's caveat: terms its target did not determine (zero) shape it off the target's surfaces."""
+    dropped = getattr(camera, "dropped", ())
+    return (f" (its {', '.join(dropped)} were not determined by the calibration target and are 0: off the target's "
+            "surfaces the model itself is a guess)" if dropped else "")
+
+
 def _file_deviation(project_file, camera, box, image_size) -> str:
     """``"; largest deviation ..."``: the written camera, read back, against the model over the box grid."""
     if box is None:
         return ""
     world, uv = box_samples(camera, box, image_size)
-    return f"{max_deviation(project_file, world, uv):.3g} px"
+    deviation = max_deviation(project_file, world, uv)
+    return f"{deviation:.3g} px" + (" (more than 1 px: the file does not hold this calibration over the whole box)"
+                                    if deviation > 1.0 else "")
 
 
 # --------------------------------------------------------------------------------------
@@ -116,7 +125,7 @@ def _opencv_texts(saved, model, name: str) -> tuple[dict, list[str]]:
                 ocv, _ = opencv_from_model(cam, image_size=size, world_box=box)
             except InputError as exc:
                 raise InputError(f"--format opencv: {who} of {name}: {exc}") from None
-            how = f"{name} is not OpenCV's model: OpenCV's full model fitted over the calibrated box"
+            how = f"{name} is not OpenCV's model: OpenCV's full model fitted over the calibrated box" + _undetermined(cam)
         texts[file] = opencv_yaml.dumps(ocv, size, comments=(
             f"stereocal export: {name}, {who}; {how}",
             "R, T: world to camera (x_cam = R X + T); pixels: origin top-left, centre of the top-left pixel at (0, 0)"))
@@ -142,7 +151,7 @@ def _soloff_texts(saved, model, name: str) -> tuple[dict, list[str]]:
             fitted, _ = soloff_from_model(cam, image_size=size, world_box=_need(
                 box, "calibrated box (world_box)", saved.source))
             raw = fitted.raw_coefficients()
-            how = f"{name} is not a Soloff polynomial: fitted over the calibrated box"
+            how = f"{name} is not a Soloff polynomial: fitted over the calibrated box" + _undetermined(cam)
         for axis, coefficients in zip("xy", raw):
             texts[soloff_files.coefficient_name(k, axis)] = soloff_files.coefficient_text(
                 coefficients, comment=f"stereocal export: {name}, {who}, pixel {'u' if axis == 'x' else 'v'}")

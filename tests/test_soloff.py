@@ -134,8 +134,10 @@ def test_two_depths_drop_the_squares_of_z_and_three_keep_everything():
     dropped = [n for n, k in zip(TERM_NAMES, determined_terms(_local(two))) if not k]
     assert sorted(dropped) == sorted(["Z^2", "XZ^2", "YZ^2"])
     assert determined_terms(_local(volume_grid(depths=(0.0, 30.0, 50.0)))).all()
-    # a planar-ish target: the third depth 1e-6 of the extent away is still a third depth (per-axis scaling)
-    assert determined_terms(_local(volume_grid(depths=(0.0, 30.0, 30.0 + 1e-6)))).all()
+    # planar-ish: a third depth 1e-4 of the spacing away still determines Z^2 (per-axis scaling); 1e-7 of it does not
+    assert determined_terms(_local(volume_grid(depths=(0.0, 30.0, 30.0 * (1 + 1e-4))))).all()
+    near = determined_terms(_local(volume_grid(depths=(0.0, 30.0, 30.0 * (1 + 1e-7)))))
+    assert sorted(n for n, k in zip(TERM_NAMES, near) if not k) == sorted(["Z^2", "XZ^2", "YZ^2"])
 
 
 def test_myptv_determines_all_terms_and_bailus_fifteen():
@@ -189,3 +191,22 @@ def test_a_point_that_cannot_be_reconstructed_is_raised_or_left_empty():
     assert np.isnan(X[0]).all() and np.allclose(X[1], world[1], rtol=0, atol=1e-8)
     with pytest.raises(StereocalError):
         rig.reconstruct(*uv)
+
+
+def test_rig_model_asks_the_cameras_class_to_reconstruct():
+    class Own:
+        M = np.hstack([np.eye(3), np.zeros((3, 1))])
+
+        def correct(self, pixels):
+            return pixels
+
+        @classmethod
+        def reconstruct_rig(cls, cameras, pixels, *, degenerate):
+            return np.full((len(pixels[0]), 3), 7.0 if degenerate == "nan" else 8.0)
+
+    uv = np.zeros((2, 2))
+    assert (RigModel("x", (Own(), Own())).reconstruct(uv, uv, degenerate="nan") == 7.0).all()
+    from stereocal.methods import LinearCamera
+
+    mixed = RigModel("x", (Own(), LinearCamera(np.hstack([np.eye(3), [[1.0], [0.0], [0.0]]]))))
+    assert not (mixed.reconstruct(uv + 0.1, uv + 0.2) == 7.0).any()  # mixed classes: the generic triangulation

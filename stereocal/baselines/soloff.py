@@ -75,9 +75,12 @@ def _name(e) -> str:
 TERM_NAMES = tuple(_name(e) for e in TERMS)
 #: Relative tolerance of the rank test: a singular value of the scaled design matrix (unit-norm
 #: columns) below this times the largest counts as zero. Exact target coordinates make the
-#: dependent combinations vanish to round-off (below 1e-15 on the study's sets), while the smallest
-#: kept singular value of every real set and of the scenario is above 5e-2 of the largest.
-RANK_TOL = 1e-9
+#: dependent combinations vanish to round-off (below 1e-15 on the study's sets, and below 1e-10 with
+#: the world translated by 1e5 of its extent), while the smallest kept singular value of every real
+#: set and of the scenario is above 5e-2. A third depth plane ``d`` (relative to the spacing of the
+#: other two) gives a singular value of about ``0.6 d``: a depth closer than about 2e-6 of the
+#: spacing, below what a target's coordinates are known to, counts as no depth (its terms are dropped).
+RANK_TOL = 1e-6
 #: Fewest calibration points of a camera (one more than the terms).
 MIN_SOLOFF_POINTS = len(TERMS) + 1
 #: Gauss-Newton: most iterations, and the step (relative to the world frame's scale) taken as converged.

@@ -80,7 +80,8 @@ def _read_text(path) -> str:
 
 def _need(value, what: str, source: str):
     if value is None:
-        how = ("calibrate again with this version" if what.startswith("calibrated box") else
+        how = ("calibrate again with this version; files imported from OpenCV carry none"
+               if what.startswith("calibrated box") else
                "calibrate again with this version, or import with --image-size")
         raise InputError(f"{source}: has no {what}, which this export needs ({how})")
     return value

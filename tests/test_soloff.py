@@ -210,3 +210,32 @@ def test_rig_model_asks_the_cameras_class_to_reconstruct():
 
     mixed = RigModel("x", (Own(), LinearCamera(np.hstack([np.eye(3), [[1.0], [0.0], [0.0]]]))))
     assert not (mixed.reconstruct(uv + 0.1, uv + 0.2) == 7.0).any()  # mixed classes: the generic triangulation
+
+
+def propvt_gradient(P, a):
+    """proPTV's dFdx, dFdy, dFdz (code/main/functions/soloff.py), transcribed."""
+    X, Y, Z = P
+    return np.array([
+        3 * a[9] * X**2 + 2 * a[11] * X * Y + 2 * a[14] * X * Z + 2 * a[4] * X + a[12] * Y**2 + a[13] * Y * Z
+        + a[6] * Y + a[17] * Z**2 + a[7] * Z + a[1],
+        a[11] * X**2 + 2 * a[12] * X * Y + a[13] * X * Z + a[6] * X + 3 * a[10] * Y**2 + 2 * a[15] * Y * Z
+        + 2 * a[5] * Y + a[18] * Z**2 + a[8] * Z + a[2],
+        2 * Z * (a[17] * X + a[18] * Y + a[16]) + X * (a[14] * X + a[13] * Y + a[7]) + Y * (a[15] * Y + a[8]) + a[3]])
+
+
+def test_triangulation_is_propvt_newton_iterated_to_convergence():
+    """On noisy pixels (a non-zero residual): the same least-squares point as proPTV's NewtonSoloff_Triangulation,
+    run from the volume's centre with 30 steps instead of its 3."""
+    calib = read_points_csv("data/scenario_calibration.csv")
+    test = read_points_csv("data/scenario_test.csv")
+    rig = fit_method("soloff", calib, image_size=(3026, 2166))
+    raws = [c.raw_coefficients() for c in rig.cameras]
+    ours = rig.reconstruct(*test.pixels)
+    for i in range(len(test)):
+        P = np.array([100.0, 100.0, 100.0])
+        for _ in range(30):
+            cost = np.ravel([[propvt_F(P[None], a[0])[0] - uv[i, 0], propvt_F(P[None], a[1])[0] - uv[i, 1]]
+                             for a, uv in zip(raws, test.pixels)])
+            J = np.array([g for a in raws for g in (propvt_gradient(P, a[0]), propvt_gradient(P, a[1]))])
+            P = P + np.linalg.lstsq(J, -cost, rcond=None)[0]
+        assert np.abs(P - ours[i]).max() < 1e-8

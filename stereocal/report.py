@@ -32,11 +32,11 @@ __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibra
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
 #: Accepted besides the defaults (slower, or for special lenses).
-OPTIONAL_METHODS = ("improved", "radial", "tsai_full", "opencv_k1", "opencv_tilted")
+OPTIONAL_METHODS = ("improved", "radial", "tsai_full", "opencv_k1", "opencv_tilted", "soloff")
 #: Relative cost of one fit of each method (measured on the study's sets), by which a progress bar
 #: weighs its steps: the cheap linear fits come first and would make an unweighted bar's estimate far off.
 FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "radial": 30, "tsai": 6, "tsai_full": 20, "opencv": 25, "opencv_k1": 15,
-            "opencv_tilted": 35}
+            "opencv_tilted": 35, "soloff": 2}
 #: Methods whose results depend on where the world origin lies (m34 = 1, eq. 5), and the origin's distance from the
 #: calibration points (in target sizes, :func:`origin_distance`) beyond which the report warns: on the study's rig
 #: the paper's held-out error grows by 17 % at 0.25, 42 % at 0.5, 2.1 times at 1 and 16 times at 3 (4 seeds; the
@@ -108,6 +108,7 @@ def _flags(name: str, entry: dict, diagnostics: list[dict], model: RigModel, poi
         return []
     flags = []
     for c, d in enumerate(diagnostics):
+        flags += [f"camera {d['camera']}: {w}" for w in getattr(model.cameras[c], "warnings", ())]
         if name in ("paper", "improved"):
             flag = _central_outlier(model.cameras[c], points, c, sizes[c])
             flags += [flag] if flag else []
@@ -116,6 +117,8 @@ def _flags(name: str, entry: dict, diagnostics: list[dict], model: RigModel, poi
             continue
         why = ("the correction makes the points consistent with the camera of its first step, fitted to the central "
                "points only (too few or too clustered, or a gross error among them)" if name in ("paper", "improved")
+               else "a perspective over the volume that a cubic polynomial cannot follow, or terms the target does "
+               "not determine" if name == "soloff"
                else "a tilted sensor or a view through a window, which this lens model cannot represent")
         flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
                      f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg ({why})")
@@ -281,6 +284,7 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
     diagnostics = linear_diagnostics(points)
     result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,
               "cameras": list(points.names), "image_size": [list(s) for s in sizes],
+              "world_box": [points.world.min(axis=0).tolist(), points.world.max(axis=0).tolist()],
               "unit": "px" if points.n_cameras == 1 else "world",
               "evaluation": {"scheme": "test set", "n_test": len(test)} if test is not None else scheme.to_dict(),
               "linear_diagnostics": diagnostics, "notes": [], "methods": {}, "pixel_sigma_given": pixel_sigma is not None,

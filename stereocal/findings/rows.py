@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..verdict import N_BOOT, compare_points, compare_seeds, mean_over_seeds, verdict_of
-from .settings import EXTENTS, LENSES, NOISES, OFF_FACES, REAL, UNCERTAINTY, UNCERTAINTY_BLOCK, setting_text
+from .settings import FIELD_METHODS, EXTENTS, LENSES, NOISES, OFF_FACES, REAL, UNCERTAINTY, UNCERTAINTY_BLOCK, setting_text
 
 
 __all__ = ["RowSpec", "ROW_COLUMNS", "row_specs", "compute_rows", "LABELS"]
@@ -30,7 +30,7 @@ LABELS = {"linear": "linear (normalised DLT)", "linear_m34": "linear (the paper'
           "paper_printed": "paper (printed orders 3/2, 3/3)", "paper_iterated": "paper iterated 20 times",
           "paper_n50": "paper, 50 central points", "paper_n100": "paper, 100 central points",
           "paper_n200": "paper, 200 central points", "paper_all": "paper, every point as central",
-          "improved": "improved variant", "radial": "radial first step", "tsai": "Tsai two-step", "tsai_full": "Tsai, principal point refined",
+          "improved": "improved variant", "radial": "radial first step", "soloff": "Soloff volume polynomial", "openptv": "OpenPTV", "tsai": "Tsai two-step", "tsai_full": "Tsai, principal point refined",
           "opencv": "OpenCV", "opencv_k1": "OpenCV k1 only", "opencv_tilted": "OpenCV tilted sensor",
           "oracle": "oracle (true cameras)", "in-sample": "in-sample rule", "cv": "cross-validation",
           "best": "best combination"}
@@ -140,6 +140,8 @@ def _radial_rows() -> list[RowSpec]:
         ("centre_error_refit", "camera-centre error of the radial method's refitted M (mm, mean of both cameras)"))]
     rows.append(RowSpec("radial first step", "lens-1", "improved", None, "centre_error_refit",
                         what="camera-centre error of the improved variant's M (mm, mean of both cameras)"))
+    rows += _ratio_rows("field's tools", "lens-1", [("soloff", "paper"), ("soloff", "improved"), ("soloff", "opencv"),
+                                                    ("soloff", "oracle")])
     return rows
 
 
@@ -168,6 +170,8 @@ def _real_rows() -> list[RowSpec]:
         rows += [RowSpec("real data", key, m, "opencv", "held_out") for m in ("paper", "improved", "radial")]
         rows.append(RowSpec("real data", key, "improved", "paper", "held_out"))
         rows += [RowSpec("real data", key, "radial", b, "held_out") for b in ("paper", "improved", "linear")]
+        rows += [RowSpec("field's tools", key, m, b, "held_out") for m in FIELD_METHODS
+                 for b in ("paper", "improved", "opencv", "linear")]
     return rows
 
 

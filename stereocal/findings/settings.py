@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["METHODS", "BASIS_METHODS", "UncertaintySetting", "UNCERTAINTY", "UNCERTAINTY_CHUNK", "UNCERTAINTY_BLOCK", "SyntheticSetting", "RealSetting", "SYNTHETIC", "REAL", "SELECTION_SPACINGS", "N_SEEDS",
+__all__ = ["FIELD_METHODS", "METHODS", "BASIS_METHODS", "UncertaintySetting", "UNCERTAINTY", "UNCERTAINTY_CHUNK", "UNCERTAINTY_BLOCK", "SyntheticSetting", "RealSetting", "SYNTHETIC", "REAL", "SELECTION_SPACINGS", "N_SEEDS",
            "seeds_of", "setting_text", "LENSES", "NOISES", "OFF_FACES", "EXTENTS"]
 
 #: Seeds per synthetic setting (the verdict rule resamples them).
@@ -32,6 +32,7 @@ METHODS = {
     "paper_all": ("paper", {"n_central": None}),
     "improved": ("improved", {}),
     "radial": ("radial", {}),
+    "soloff": ("soloff", {}),
     "tsai": ("tsai", {}),
     "opencv": ("opencv", {}),
     "oracle": ("oracle", {}),
@@ -78,6 +79,8 @@ class RealSetting:
     cameras: tuple | None = None
 
 
+#: The field's own tools judged on every real set (issue 29): the Soloff volume polynomial (and OpenPTV).
+FIELD_METHODS = ("soloff",)
 LENSES = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 NOISES = (0.0, 0.1, 0.5, 1.0)
 OFF_FACES = (10.0, 20.0, 40.0)
@@ -94,7 +97,7 @@ def _synthetic() -> dict:
     add(SyntheticSetting("fig4", _FIG4, n_test=21))
     add(SyntheticSetting("fig4-typical", _FIG4, lens=0.2, n_test=21))
     for lens in LENSES:
-        extra = ("paper_iterated", "paper_n50", "paper_n100", "paper_n200", "paper_all") if lens == 1.0 else ()
+        extra = ("paper_iterated", "paper_n50", "paper_n100", "paper_n200", "paper_all", "soloff") if lens == 1.0 else ()
         add(SyntheticSetting(f"lens-{lens:g}", _FIG4 + extra, lens=lens, mechanism=lens == 1.0))
     for noise in NOISES:
         add(SyntheticSetting(f"noise-{noise:g}", _CORE, noise=noise))

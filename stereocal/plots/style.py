@@ -17,14 +17,16 @@ __all__ = ["METHOD_COLORS", "METHOD_MARKERS", "METHOD_LABELS", "use_study_style"
 #: Okabe & Ito's colour-blind-safe palette, one colour per method (with distinct markers).
 METHOD_COLORS = {"linear": "#D55E00", "paper": "#0072B2", "paper_fixed": "#56B4E9", "tsai": "#E69F00",
                  "tsai_full": "#000000", "opencv": "#009E73", "opencv_k1": "#56B4E9", "opencv_tilted": "#882255",
-                 "oracle": "#999999", "iterative": "#CC79A7", "improved": "#CC79A7", "radial": "#332288"}
+                 "oracle": "#999999", "iterative": "#CC79A7", "improved": "#CC79A7", "radial": "#332288",
+                 "soloff": "#44AA99", "openptv": "#AA4499"}
 METHOD_MARKERS = {"linear": "s", "paper": "o", "paper_fixed": "v", "tsai": "^", "tsai_full": "<", "opencv": "D",
                   "opencv_k1": "d", "opencv_tilted": "P", "oracle": "x", "iterative": ">", "improved": "*",
-                  "radial": "h"}
+                  "radial": "h", "soloff": "p", "openptv": "X"}
 METHOD_LABELS = {"linear": "linear (DLT)", "paper": "paper's correction", "tsai": "Tsai two-step",
                  "tsai_full": "Tsai, full refinement", "opencv": "OpenCV full model", "opencv_k1": "OpenCV k1 only",
                  "opencv_tilted": "OpenCV tilted sensor", "oracle": "oracle (true cameras)",
-                 "improved": "improved variant", "radial": "radial first step"}
+                 "improved": "improved variant", "radial": "radial first step",
+                 "soloff": "Soloff volume polynomial", "openptv": "OpenPTV"}
 
 
 def use_study_style(*, precision: int | None = None, width: int | None = None,

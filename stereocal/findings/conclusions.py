@@ -63,6 +63,11 @@ CONCLUSIONS: dict[str, list[str]] = {
         "Heikkila's camera ({r:real-heikkila:improved/opencv}).",
         "- Tsai's two-step method against the linear model: bailus {r:real-bailus:tsai/linear}, bailus_dense "
         "{r:real-bailus_dense:tsai/linear}, MyPTV {r:real-myptv:tsai/linear}, Heikkila {r:real-heikkila:tsai/linear}.",
+        "- The radial first step against the paper's method: bailus {r:real-bailus:radial/paper}, bailus_dense "
+        "{r:real-bailus_dense:radial/paper}, MyPTV {r:real-myptv:radial/paper}, Heikkila {r:real-heikkila:radial/paper}; "
+        "the Soloff volume polynomial against it: bailus_dense {r:real-bailus_dense:soloff/paper}, MyPTV "
+        "{r:real-myptv:soloff/paper} ({v:real-myptv:soloff/paper|" + _SHORT + "}), Heikkila "
+        "{r:real-heikkila:soloff/paper}.",
         "- Tested on MyPTV's top level, outside the image region the two deeper levels cover, the paper's polynomial "
         "extrapolates: {r:split-myptv_top:paper/linear;.0f} times the linear model's RMS. At the bailus border it is "
         "{v:split-bailus_border:paper/opencv|" + _BETTER + "} OpenCV "

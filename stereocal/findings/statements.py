@@ -36,6 +36,15 @@ STATEMENTS: list[tuple[str, str]] = [
      "linear model grows from {r:lens-1:paper/linear} on the faces to {r:off-20:paper/linear} 20 mm in front "
      "({v:off-20:paper/linear|" + _BETTER + "} it) and {r:off-40:paper/linear} at 40 mm "
      "({v:off-40:paper/linear|" + _BETTER + "} it); OpenCV stays at {r:off-40:opencv/oracle;.3f} times the floor."),
+    ("A first step from every point, still linear, repairs the camera.",
+     "Tsai's radial alignment constraint in linear form (the method radial, notebook 06) puts the first step's "
+     "camera centre {r:lens-1:radial.centre_error_initial;.1f} mm from the truth, against the paper's "
+     "{r:lens-1:paper.centre_error_initial;.1f} mm. On the faces its error is {r:lens-1:radial/oracle;.3f} times the "
+     "noise floor ({v:lens-1:radial/improved|" + _BETTER + "} the improved variant, {r:lens-1:radial/improved;.3f}); "
+     "20 mm in front {r:off-20:radial/oracle} times and at 40 mm {r:off-40:radial/oracle} (the paper's method "
+     "{r:off-20:paper/oracle} and {r:off-40:paper/oracle}), still {v:off-40:radial/opencv|" + _BETTER + "} OpenCV "
+     "({r:off-40:radial/opencv}), whose model simulated the lens's decentring. With no lens it is "
+     "{r:lens-0:radial/linear;.3f} times the linear model's error."),
     ("On measured cameras the polynomial holds its own.",
      "Held out by repeated 5-fold cross-validation, its RMS error is {r:real-bailus_dense:paper/linear} times the "
      "linear model's on bailus's 211 corners, {r:real-myptv:paper/linear} on MyPTV ({v:real-myptv:paper/linear|"
@@ -44,6 +53,12 @@ STATEMENTS: list[tuple[str, str]] = [
      "({r:real-bailus_dense:improved/opencv}), {v:real-myptv:improved/opencv|" + _BETTER + "} it on MyPTV "
      "({r:real-myptv:improved/opencv}) and {v:real-heikkila:improved/opencv|" + _BETTER + "} it on Heikkila's "
      "({r:real-heikkila:improved/opencv})."),
+    ("The field's own volume polynomial needs a target with depth.",
+     "The Soloff polynomial of PIV and proPTV (19 terms in X, Y, Z) is {v:real-myptv:soloff/paper|" + _BETTER +
+     "} the paper's method on MyPTV's three planes ({r:real-myptv:soloff/paper}), which determine all its terms, "
+     "but {v:real-bailus_dense:soloff/paper|" + _BETTER + "} it on bailus's two planes "
+     "({r:real-bailus_dense:soloff/paper}, 4 terms undetermined) and on Heikkila's ({r:real-heikkila:soloff/paper}); "
+     "on the synthetic cube, whose X*Y*Z term vanishes, it is {r:lens-1:soloff/oracle} times the noise floor."),
     ("Extrapolation in the image: it fails where no calibration point was, but not always worse than OpenCV.",
      "Tested beyond the calibrated image region, its RMS error is "
      "{r:split-myptv_top:paper/linear;.0f} times the linear model's on MyPTV's top level; it is "

@@ -13,7 +13,7 @@ from matplotlib.patches import Rectangle
 from .style import METHOD_COLORS, METHOD_LABELS, METHOD_MARKERS
 
 __all__ = ["plot_order_heatmaps", "plot_signed_errors", "plot_interval_ranking", "plot_scan", "plot_fig4_readings", "plot_ratio_intervals", "plot_ratio_heatmap", "plot_cost",
-           "plot_ranking_panels", "plot_mean_with_floor", "plot_coverage_and_bias"]
+           "plot_ranking_panels", "plot_mean_with_floor", "plot_coverage_and_bias", "plot_ratio_curve"]
 
 
 #: Outline of a marked cell of :func:`plot_order_heatmaps`, in turn: the chosen orders' (solid,
@@ -465,3 +465,31 @@ def plot_coverage_and_bias(split, *, coverage_title: str, split_title: str, meth
     ax_c.legend()
     ax_s.legend(fontsize=8)
     return fig
+
+
+def plot_ratio_curve(table, settings: dict, methods, *, reference: str = "oracle", xlabel: str, title: str,
+                     ax=None, logy: bool = True):
+    """Rows ``<setting>:<method>/<reference>`` of the findings table against a setting's value: one line per
+    method, each point its ratio with its 95 % paired-bootstrap interval (bars), ratio 1 dashed.
+
+    ``settings`` maps the x value to the setting key (``{0: "lens-1", 20: "off-20"}``). Returns the axes.
+    """
+    if ax is None:
+        ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")[1]
+    xs = np.array(list(settings), dtype=float)
+    dodge = _dodge(len(methods), 0.04 * (xs.max() - xs.min() or 1.0))
+    for k, m in enumerate(methods):
+        rows = table.loc[[f"{key}:{m}/{reference}" for key in settings.values()]]
+        est = rows["estimate"].to_numpy()
+        ax.errorbar(xs + dodge[k], est, yerr=[est - rows["low"].to_numpy(), rows["high"].to_numpy() - est],
+                    fmt=METHOD_MARKERS.get(m, "o") + "-", color=METHOD_COLORS.get(m), capsize=3, ms=5,
+                    label=METHOD_LABELS.get(m, m))
+    ax.axhline(1.0, color="k", lw=1.0, ls="--")
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xticks(xs, [f"{x:g}" for x in xs])
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(f"mean 3-D error / {METHOD_LABELS.get(reference, reference)}'s\n(95 % interval over seeds)")
+    ax.set_title(title)
+    ax.legend(fontsize=8.5)
+    return ax

@@ -1,4 +1,4 @@
-"""Command line: ``python -m stereocal calibrate | reconstruct | bench``.
+"""Command line: ``python -m stereocal calibrate | reconstruct | points | bench``.
 
 Errors in the input or the arguments end the program with a one-line message
 on stderr and exit code 2. ``calibrate`` exits 0 when at least one method
@@ -23,6 +23,7 @@ from .io import (check_output_path, read_json, read_observations_csv, read_point
                  write_json)
 from .report import DEFAULT_METHODS, FIT_COST, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report
 from .saved import COVARIANCE_COLUMNS, covariance_columns, read_calibration, reconstruct_observations
+from .targets import add_points_arguments
 from .validation import as_image_sizes
 
 __all__ = ["main", "build_parser"]
@@ -104,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
                                           "other columns are carried through")
     rec.add_argument("--method", required=True, help="which method's calibration to apply")
     rec.add_argument("--out", required=True, metavar="XYZ.csv", help="output CSV")
+
+    add_points_arguments(sub.add_parser("points", help="calibration points from images of a known target"))
 
     bench = sub.add_parser("bench", help="time the methods against cv2.calibrateCamera")
     bench.add_argument("--json", metavar="OUT.json", help="also write the timings as JSON")
@@ -246,6 +249,18 @@ def _reconstruct(args) -> int:
     return 0
 
 
+def _points(args) -> int:
+    from .targets import check_points_outputs, report_lines, run_points, write_points
+
+    check_points_outputs(args)  # before any work
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        run = run_points(args)
+        write_points(args, run)
+    _print("\n".join(report_lines(run, args.out)))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; every failure ends with a one-line message on stderr, never a traceback
     (set ``STEREOCAL_DEBUG=1`` to see one for an internal error)."""
@@ -256,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
             return _calibrate(args)
         if args.command == "reconstruct":
             return _reconstruct(args)
+        if args.command == "points":
+            return _points(args)
         if args.command == "bench":
             from .bench import run_benchmark
 

@@ -27,7 +27,7 @@ from .io import read_image, read_table_csv
 from .validation import as_points
 
 __all__ = ["CORNER_COLUMNS", "PIXEL_ORIGIN", "read_labelled_points", "extract_corners",
-           "write_corners_csv"]
+           "write_corners_csv", "refine_corner"]
 
 CORNER_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 PIXEL_ORIGIN = 0.5  # labelled pixel = OpenCV pixel + 0.5 (shoot1: labels - cornerSubPix = +0.50 px mean)
@@ -181,6 +181,16 @@ def _refine(gray: np.ndarray, guess, square_px: float, window) -> np.ndarray | N
     corner = fine.reshape(2).astype(float)
     ok = np.linalg.norm(fine - coarse) <= MAX_FINE_COARSE and _inside(corner, gray.shape, window)
     return corner if ok else None
+
+
+def refine_corner(gray: np.ndarray, guess, square_px: float) -> np.ndarray | None:
+    """A checkerboard corner refined from ``guess`` as this module refines every corner (OpenCV pixels).
+
+    The coarse window is a fifth of the local square ``square_px``, the fine one fixed; None
+    when the two disagree by over :data:`MAX_FINE_COARSE` px or the corner is within
+    :data:`MAX_COARSE_HALF_WINDOW` + 1 px of the border. The saddle test is the caller's.
+    """
+    return _refine(gray, guess, square_px, _EVERYWHERE)
 
 
 def _inside(corner, shape, window) -> bool:

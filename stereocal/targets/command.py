@@ -20,7 +20,7 @@ from ..errors import DataFileError, StereocalError
 from ..io import check_output_path, read_image, write_columns_csv
 from .dots import detect_dots
 from .files import PIXEL_CONVENTIONS, read_anchors_csv, read_target_csv
-from .labelling import CameraLabels, label_camera
+from .labelling import MAX_ANCHOR_RESIDUAL, label_camera
 from .saddles import RING_FRACTION, corners_near, ring_contrast, smoothed
 
 __all__ = ["add_points_arguments", "PointsRun", "run_points", "check_points_outputs", "write_points", "report_lines"]
@@ -46,6 +46,9 @@ def add_points_arguments(p) -> None:
     p.add_argument("--anchor-convention", choices=tuple(PIXEL_CONVENTIONS), default="0",
                    help="where the anchors put the centre of the top-left pixel: 0 (default, OpenCV's and this "
                         "project's) or 0.5")
+    p.add_argument("--anchor-tolerance", type=float, default=MAX_ANCHOR_RESIDUAL, metavar="PX",
+                   help=f"largest leave-one-out DLT residual of an anchor (default {MAX_ANCHOR_RESIDUAL:g} px; a "
+                        "strong lens needs more)")
     p.add_argument("--overlay", metavar="DIR", help="also draw each image's detections, labels and residuals here")
 
 
@@ -81,6 +84,8 @@ def _inputs(args):
     offsets = _per_image(args.plane_offset, n, "--plane-offset", lambda i: 0.0)
     if not all(np.isfinite(offsets)):
         raise StereocalError("--plane-offset: expected finite numbers")
+    if not (np.isfinite(args.anchor_tolerance) and args.anchor_tolerance > 0):
+        raise StereocalError(f"--anchor-tolerance: expected a positive number of pixels, got {args.anchor_tolerance}")
     target_files = _per_image(args.target, n, "--target", None)
     return cameras, offsets, target_files
 
@@ -143,7 +148,7 @@ def run_points(args) -> PointsRun:
             raise DataFileError(f"camera {c}: its images differ in size ({', '.join(args.images[i] for i in own)})")
         start = time.perf_counter()
         labels[c] = label_camera([targets[i].world for i in own], [pools[i] for i in own], [anchors[i] for i in own],
-                                 grays[own[0]].shape[::-1])
+                                 grays[own[0]].shape[::-1], tolerance=args.anchor_tolerance)
         for i in own:
             seconds[i] += (time.perf_counter() - start) / len(own)
     return PointsRun(_columns(targets, cameras, position, n_positions, labels), labels, tuple(args.images),

@@ -110,7 +110,8 @@ def anchor_residuals(world: np.ndarray, pixels: np.ndarray) -> np.ndarray:
     return out
 
 
-def check_anchors(world: np.ndarray, pixels: np.ndarray, names) -> np.ndarray:
+def check_anchors(world: np.ndarray, pixels: np.ndarray, names, *,
+                  tolerance: float = MAX_ANCHOR_RESIDUAL) -> np.ndarray:
     """:func:`anchor_residuals` of one image's anchors; the worst over :data:`MAX_ANCHOR_RESIDUAL`
     is named in a :class:`DataFileError` (of two anchors that alone hold one depth, either may be named:
     no fit can tell which is wrong)."""
@@ -122,9 +123,10 @@ def check_anchors(world: np.ndarray, pixels: np.ndarray, names) -> np.ndarray:
                             "spread the anchors over the target's depth") from None
     residual = anchor_residuals(world, pixels)
     worst = int(np.argmax(residual))
-    if not residual[worst] <= MAX_ANCHOR_RESIDUAL:
+    if not residual[worst] <= tolerance:
         raise DataFileError(f"{names[worst]}: {residual[worst]:.1f} px from the DLT of the other anchors (over "
-                            f"{MAX_ANCHOR_RESIDUAL:g} px): a wrong id or a misplaced pixel")
+                            f"{tolerance:g} px): a wrong id or a misplaced pixel (a strong lens: raise "
+                            "--anchor-tolerance)")
     return residual
 
 
@@ -186,7 +188,7 @@ def _match(rows, pred, spacing, pool: np.ndarray, taken: set):
     return matches, ambiguous
 
 
-def label_camera(worlds, pools, anchors, image_size, *, names=()) -> CameraLabels:
+def label_camera(worlds, pools, anchors, image_size, *, tolerance: float = MAX_ANCHOR_RESIDUAL) -> CameraLabels:
     """Label one camera's images.
 
     Parameters
@@ -200,14 +202,17 @@ def label_camera(worlds, pools, anchors, image_size, *, names=()) -> CameraLabel
         Per image.
     image_size : (int, int)
         Width and height of the images (predictions outside are not expected).
+    tolerance : float
+        Largest leave-one-out residual of an anchor (px, :func:`check_anchors`). A DLT leaves a
+        strong lens's distortion in it: the bailus anchors reach 19 px, a wrong id there ~100 px.
     """
     view = np.concatenate([np.full(len(w), k) for k, w in enumerate(worlds)])
     world = np.concatenate(worlds)
     offset = np.cumsum([0] + [len(w) for w in worlds])
     labelled = {int(offset[k] + i): px for k, a in enumerate(anchors) for i, px in zip(a.index, a.pixels)}
     rows = np.array(sorted(labelled))
-    check_anchors(world[rows], np.array([labelled[r] for r in rows]),
-                  [n for a in anchors for n in a.names] if not names else names)
+    check_anchors(world[rows], np.array([labelled[r] for r in rows]), [n for a in anchors for n in a.names],
+                  tolerance=tolerance)
     W, H = image_size
     for passes in range(1, _PASSES + 1):
         keys = np.array(sorted(labelled))

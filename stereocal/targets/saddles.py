@@ -6,8 +6,9 @@ labelling (:mod:`.labelling`) knows where each target point should be, so a corn
 for only there: ``cv2.cornerSubPix`` from the prediction (coarse window a fifth of the local
 square, then the fixed fine window of :func:`stereocal.corners.refine_corner`), and the result
 kept if a circle around it (radius :data:`RING_FRACTION` of the square, on a copy smoothed with
-sigma 1.5 px) crosses exactly four light/dark edges, in two pairs of opposite directions (within
-:data:`LINE_TOLERANCE`), with light and dark differing by :data:`MIN_CONTRAST_FRACTION` of the
+sigma 1.5 px) crosses exactly four light/dark edges, in two pairs of opposite directions (one pair within
+:data:`LINE_TOLERANCE` of a straight line, the other within :data:`FOLD_TOLERANCE`, so that a
+corner on the fold of a two-plane target, whose second line bends, passes), with light and dark differing by :data:`MIN_CONTRAST_FRACTION` of the
 anchors' contrast. A T-junction where a board ends, a lone edge or a blob fails.
 """
 
@@ -22,6 +23,7 @@ __all__ = ["RING_FRACTION", "LINE_TOLERANCE", "smoothed", "ring_contrast", "corn
 
 RING_FRACTION = 0.3
 LINE_TOLERANCE = np.deg2rad(20.0)
+FOLD_TOLERANCE = np.deg2rad(50.0)  # a corner on the fold of two boards: its other grid line bends there
 MIN_CONTRAST_FRACTION = 0.4
 _THETA = np.linspace(0.0, 2 * np.pi, 144, endpoint=False)
 
@@ -46,9 +48,9 @@ def ring_contrast(image: np.ndarray, centre, radius: float) -> float | None:
     if len(flips) != 4:
         return None
     crossing = _THETA[flips] + np.pi / 144
-    for a, b in ((0, 2), (1, 3)):  # two straight grid lines through the corner
-        if abs(np.angle(np.exp(1j * (crossing[b] - crossing[a] - np.pi)))) > LINE_TOLERANCE:
-            return None
+    bends = sorted(abs(np.angle(np.exp(1j * (crossing[b] - crossing[a] - np.pi)))) for a, b in ((0, 2), (1, 3)))
+    if bends[0] > LINE_TOLERANCE or bends[1] > FOLD_TOLERANCE:  # one straight grid line, the other may fold
+        return None
     return float(high - low)
 
 

@@ -55,7 +55,7 @@ findings: $(STAMP)
 # Every checkerboard corner of the bailus stereo images -> data/real/bailus_shoot1/corners.csv
 # (committed; the notebooks read the CSV, they do not rerun the extraction).
 corners: $(STAMP)
-	$(BIN)/python tools/extract_corners.py
+	$(BIN)/python tools/extract_corners.py --write
 
 bench: $(STAMP)
 	$(BIN)/python -m stereocal bench

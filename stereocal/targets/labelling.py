@@ -110,11 +110,15 @@ def anchor_residuals(world: np.ndarray, pixels: np.ndarray) -> np.ndarray:
     return out
 
 
+def _rms(world: np.ndarray, pixels: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((_dlt_projector(world, pixels)(world) - pixels) ** 2, axis=1))))
+
+
 def check_anchors(world: np.ndarray, pixels: np.ndarray, names, *,
                   tolerance: float = MAX_ANCHOR_RESIDUAL) -> np.ndarray:
-    """:func:`anchor_residuals` of one image's anchors; the worst over :data:`MAX_ANCHOR_RESIDUAL`
-    is named in a :class:`DataFileError` (of two anchors that alone hold one depth, either may be named:
-    no fit can tell which is wrong)."""
+    """:func:`anchor_residuals` of one image's anchors; if one is over ``tolerance`` px, the anchor
+    without which the others fit their own DLT best is named in a :class:`DataFileError` (of two
+    anchors that alone hold one depth, either may be named: no fit can tell which is wrong)."""
     try:
         for k in range(len(world)):
             _dlt_projector(np.delete(world, k, axis=0), np.delete(pixels, k, axis=0))
@@ -122,12 +126,14 @@ def check_anchors(world: np.ndarray, pixels: np.ndarray, names, *,
         raise DataFileError(f"{names[k]}: the other anchors of its image do not determine a camera ({exc}); "
                             "spread the anchors over the target's depth") from None
     residual = anchor_residuals(world, pixels)
-    worst = int(np.argmax(residual))
-    if not residual[worst] <= tolerance:
-        raise DataFileError(f"{names[worst]}: {residual[worst]:.1f} px from the DLT of the other anchors (over "
-                            f"{tolerance:g} px): a wrong id or a misplaced pixel (a strong lens: raise "
-                            "--anchor-tolerance)")
-    return residual
+    if residual.max() <= tolerance:
+        return residual
+    # one anchor is wrong: the one whose removal leaves the others most consistent (their own DLT's RMS)
+    rest = [_rms(np.delete(world, k, axis=0), np.delete(pixels, k, axis=0)) for k in range(len(world))]
+    worst = int(np.argmin(rest))
+    raise DataFileError(f"{names[worst]}: {residual[worst]:.1f} px from the DLT of the other anchors (over "
+                        f"{tolerance:g} px): a wrong id or a misplaced pixel (a strong lens: raise "
+                        "--anchor-tolerance)")
 
 
 def _fit(world, pixels, image_size):

@@ -1,0 +1,197 @@
+"""``stereocal points``: MyPTV's dots and bailus's corners found and labelled, and every bad input refused.
+
+Expected values come from the data sets' own measurements: MyPTV's pixels (its own detector on its
+TIFFs) and the bailus hand labels and corners.csv (the folded-board extractor).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from stereocal.cli import main
+from stereocal.io import read_points_csv
+from stereocal.targets import anchor_residuals
+
+ROOT = Path(__file__).resolve().parent.parent / "data" / "real"
+MYPTV, BAILUS = ROOT / "myptv_example", ROOT / "bailus_shoot1"
+CAMERA = 3  # MyPTV's camera 3 alone: every test runs in about a second
+
+
+def _anchors(tmp_path, camera=CAMERA, edit=None, name="anchors.csv", mirror_width=None) -> Path:
+    """MyPTV's anchors of one camera, renumbered camera 1 (optionally edited or mirrored left-right)."""
+    with (MYPTV / "anchors.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["camera"] == str(camera)]
+    for r in rows:
+        r["camera"] = "1"
+        if mirror_width:
+            r["u"] = f"{mirror_width - 1 - float(r['u']):.2f}"
+    if edit:
+        rows = edit(rows)
+    path = tmp_path / name
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["id", "camera", "u", "v"])
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def _run(tmp_path, image, anchors, target=MYPTV / "target.csv", extra=()):
+    out = tmp_path / "out.csv"
+    code = main(["points", "--target", str(target), "--anchors", str(anchors), str(image), "--out", str(out),
+                 *extra])
+    return code, out
+
+
+def _agreement(out, camera=CAMERA, mirror_width=None):
+    ref, got = read_points_csv(MYPTV / "points.csv").pixels[camera - 1].copy(), read_points_csv(out).pixels[0]
+    if mirror_width:
+        ref[:, 0] = mirror_width - 1 - ref[:, 0]
+    seen = np.isfinite(ref[:, 0])
+    both = seen & np.isfinite(got[:, 0])
+    d = np.linalg.norm(got[both] - ref[both], axis=1)
+    # a wrong id: the detected pixel of a point lies nearer to another of MyPTV's points than to its own
+    nearest = np.argmin(np.linalg.norm(got[both][:, None] - ref[seen][None], axis=2), axis=1)
+    wrong = int((np.flatnonzero(seen)[nearest] != np.flatnonzero(both)).sum())
+    return both.sum() / seen.sum(), d, wrong
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_myptv_dots_agree_with_myptv(tmp_path, mirror):
+    image = MYPTV / f"cam{CAMERA}.jpg"
+    width = None
+    if mirror:  # the image and its anchors mirrored left-right: a left-handed view of the same target
+        gray = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
+        width = gray.shape[1]
+        image = tmp_path / "mirrored.png"
+        cv2.imwrite(str(image), gray[:, ::-1])
+    code, out = _run(tmp_path, image, _anchors(tmp_path, mirror_width=width))
+    assert code == 0
+    found, d, wrong = _agreement(out, mirror_width=width)
+    assert found >= 0.95 and wrong == 0
+    assert np.median(d) <= 0.15 and d.max() <= 1.0
+
+
+def test_anchor_residuals_allow_for_geometry_and_name_a_wrong_id():
+    pts = read_points_csv(MYPTV / "points.csv")
+    with (MYPTV / "anchors.csv").open() as f:
+        rows = [int(r["id"]) - 1 for r in csv.DictReader(f) if r["camera"] == "2"]
+    world, uv = pts.world[rows], pts.pixels[1][rows]
+    assert anchor_residuals(world, uv).max() < 1.5  # MyPTV's own pixels: good anchors
+    wrong = world.copy()
+    wrong[0, 0] += 3.0  # one dot over: the id of its neighbour
+    r = anchor_residuals(wrong, uv)
+    assert np.argmax(r) == 0 and r[0] > 3.0
+
+
+def _one_line_error(capsys, code, out, *words):
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and not out.exists()
+    assert len(err.splitlines()) == 1 and all(w in err for w in words), err
+
+
+def test_bad_anchor_is_refused(tmp_path, capsys):
+    def misplace(rows):
+        rows[0]["u"] = f"{float(rows[0]['u']) + 33:.2f}"  # the pixel of the next dot: a wrong id
+        return rows
+    code, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", _anchors(tmp_path, edit=misplace))
+    # refused, with an anchor named; with 8 anchors of this nearly affine camera the one named is not always the
+    # misplaced one (here one of the two that alone hold Z = -12): see the report of issue 31
+    _one_line_error(capsys, code, out, "anchor '", "from the DLT of the other anchors")
+
+
+def test_fewer_than_eight_anchors(tmp_path, capsys):
+    code, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", _anchors(tmp_path, edit=lambda rows: rows[:7]))
+    _one_line_error(capsys, code, out, "has 7 anchor(s); at least 8")
+
+
+def test_anchor_not_in_target(tmp_path, capsys):
+    def unknown(rows):
+        rows[3]["id"] = "9999"
+        return rows
+    code, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", _anchors(tmp_path, edit=unknown))
+    _one_line_error(capsys, code, out, "anchor id '9999' is not in the target")
+
+
+def test_duplicate_target_ids(tmp_path, capsys):
+    lines = (MYPTV / "target.csv").read_text().splitlines()
+    target = tmp_path / "target.csv"
+    target.write_text("\n".join(lines + [lines[5]]) + "\n")
+    code, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", _anchors(tmp_path), target=target)
+    _one_line_error(capsys, code, out, "duplicate id '5'")
+
+
+@pytest.mark.parametrize("content, words", [(b"", "cannot be decoded"), (b"not a jpeg", "cannot be decoded"),
+                                            (None, "the image is empty")])
+def test_unreadable_or_empty_image(tmp_path, capsys, content, words):
+    image = tmp_path / "cam.png"
+    if content is None:
+        cv2.imwrite(str(image), np.full((1024, 1280), 40, np.uint8))
+    else:
+        image.write_bytes(content)
+    code, out = _run(tmp_path, image, _anchors(tmp_path))
+    _one_line_error(capsys, code, out, words)
+
+
+def test_output_that_is_an_input_is_refused(tmp_path, capsys):
+    anchors = _anchors(tmp_path)
+    code = main(["points", "--target", str(MYPTV / "target.csv"), "--anchors", str(anchors),
+                 str(MYPTV / f"cam{CAMERA}.jpg"), "--out", str(anchors)])
+    assert code == 2 and "is the input file" in capsys.readouterr().err
+
+
+def _render(M, world, shape=(600, 800)) -> np.ndarray:
+    """A synthetic photograph: a bright Gaussian dot (sigma 1.2 px) at each projection of ``world``."""
+    from stereocal.camera import project
+
+    uv = project(M, world)
+    rows, cols = np.indices(shape)
+    image = np.full(shape, 30.0)
+    for u, v in uv:
+        image += 150 * np.exp(-((cols - u) ** 2 + (rows - v) ** 2) / (2 * 1.2 ** 2))
+    return np.clip(image, 0, 255).astype(np.uint8), uv
+
+
+def test_plane_offsets_merge_two_positions(tmp_path):
+    """A flat plate photographed at two depths by one camera (``--plane-offset``): neither image alone fixes a
+    DLT, both together do; every dot is found at its rendered pixel, in the rows of its position."""
+    K = np.array([[900.0, 0, 400], [0, 900, 300], [0, 0, 1]])
+    M = K @ np.column_stack([np.eye(3), [0, 0, 500.0]])
+    grid = np.array([(x, y, 0.0) for x in range(-140, 160, 20) for y in range(-100, 120, 20)], dtype=float)
+    target = tmp_path / "plate.csv"
+    target.write_text("id,X,Y,Z\n" + "".join(f"p{k},{x:g},{y:g},0\n" for k, (x, y, _) in enumerate(grid)))
+    truth, lines = [], ["id,camera,u,v,image"]
+    for i, dz in enumerate((0.0, -80.0)):
+        image, uv = _render(M, grid + [0, 0, dz])
+        cv2.imwrite(str(tmp_path / f"plate{i}.png"), image)
+        truth.append(uv)
+        lines += [f"p{k},1,{uv[k, 0] + 0.3:.2f},{uv[k, 1] - 0.3:.2f},{i + 1}" for k in (0, 10, 55, 99, 154, 164, 80, 30)]
+    (tmp_path / "plate_anchors.csv").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "plate_out.csv"
+    assert main(["points", "--target", str(target), "--anchors", str(tmp_path / "plate_anchors.csv"),
+                 str(tmp_path / "plate0.png"), str(tmp_path / "plate1.png"), "--camera", "1", "1",
+                 "--plane-offset", "0", "-80", "--out", str(out)]) == 0
+    pts = read_points_csv(out)
+    n = len(grid)
+    assert np.allclose(pts.world[:n], grid) and np.allclose(pts.world[n:], grid + [0, 0, -80.0])
+    assert np.abs(pts.pixels[0] - np.concatenate(truth)).max() < 0.05
+
+
+def test_bailus_corners_match_labels_and_corners_csv(tmp_path):
+    out = tmp_path / "bailus.csv"
+    code = main(["points", "--kind", "corners", "--anchor-convention", "0.5", "--anchor-tolerance", "25",
+                 "--target", str(BAILUS / "target.csv"), "--anchors", str(BAILUS / "anchors.csv"),
+                 str(BAILUS / "left.jpg"), str(BAILUS / "right.jpg"), "--out", str(out)])
+    assert code == 0
+    got = read_points_csv(out)
+    index = {tuple(w): k for k, w in enumerate(got.world.tolist())}
+    for name, tol, at_least in (("points.csv", 1.1, 26), ("corners.csv", 1e-3, 210)):
+        ref = read_points_csv(BAILUS / name)
+        rows = np.array([index[tuple(w)] for w in ref.world.tolist()])
+        for c in range(2):
+            d = np.linalg.norm(got.pixels[c][rows] + 0.5 - ref.pixels[c], axis=1)  # their convention: +0.5
+            assert (d <= tol).sum() >= at_least

@@ -94,14 +94,16 @@ def _one_line_error(capsys, code, out, *words):
     assert len(err.splitlines()) == 1 and all(w in err for w in words), err
 
 
-def test_bad_anchor_is_refused(tmp_path, capsys):
-    def misplace(rows):
-        rows[0]["u"] = f"{float(rows[0]['u']) + 33:.2f}"  # the pixel of the next dot: a wrong id
+@pytest.mark.parametrize("bad, shift", [(0, (33, 0)), (4, (0, -33)), (7, (10, 10))])
+def test_bad_anchor_is_named(tmp_path, capsys, bad, shift):
+    def misplace(rows):  # 33 px: the pixel of the next dot (a wrong id); 14 px: a misplaced click
+        rows[bad]["u"] = f"{float(rows[bad]['u']) + shift[0]:.2f}"
+        rows[bad]["v"] = f"{float(rows[bad]['v']) + shift[1]:.2f}"
         return rows
     code, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", _anchors(tmp_path, edit=misplace))
-    # refused, with an anchor named; with 8 anchors of this nearly affine camera the one named is not always the
-    # misplaced one (here one of the two that alone hold Z = -12): see the report of issue 31
-    _one_line_error(capsys, code, out, "anchor '", "from the DLT of the other anchors")
+    with (MYPTV / "anchors.csv").open() as f:
+        name = [r for r in csv.DictReader(f) if r["camera"] == str(CAMERA)][bad]["id"]
+    _one_line_error(capsys, code, out, f"row {bad + 2}: anchor '{name}'", "from the DLT of the other anchors")
 
 
 def test_fewer_than_eight_anchors(tmp_path, capsys):
@@ -149,10 +151,11 @@ def _render(M, world, shape=(600, 800)) -> np.ndarray:
     from stereocal.camera import project
 
     uv = project(M, world)
-    rows, cols = np.indices(shape)
     image = np.full(shape, 30.0)
-    for u, v in uv:
-        image += 150 * np.exp(-((cols - u) ** 2 + (rows - v) ** 2) / (2 * 1.2 ** 2))
+    d = np.arange(-6, 7)
+    for u, v in uv:  # each dot drawn in its own 13 x 13 patch
+        cols, rows = np.round(u).astype(int) + d, np.round(v).astype(int) + d
+        image[np.ix_(rows, cols)] += 150 * np.exp(-((cols[None] - u) ** 2 + (rows[:, None] - v) ** 2) / (2 * 1.2 ** 2))
     return np.clip(image, 0, 255).astype(np.uint8), uv
 
 

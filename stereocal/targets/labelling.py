@@ -216,9 +216,9 @@ def label_camera(worlds, pools, anchors, image_size, *, tolerance: float = MAX_A
     world = np.concatenate(worlds)
     offset = np.cumsum([0] + [len(w) for w in worlds])
     labelled = {int(offset[k] + i): px for k, a in enumerate(anchors) for i, px in zip(a.index, a.pixels)}
+    names = {int(offset[k] + i): n for k, a in enumerate(anchors) for i, n in zip(a.index, a.names)}
     rows = np.array(sorted(labelled))
-    check_anchors(world[rows], np.array([labelled[r] for r in rows]), [n for a in anchors for n in a.names],
-                  tolerance=tolerance)
+    check_anchors(world[rows], np.array([labelled[r] for r in rows]), [names[r] for r in rows], tolerance=tolerance)
     W, H = image_size
     for passes in range(1, _PASSES + 1):
         keys = np.array(sorted(labelled))

@@ -34,6 +34,9 @@ class RealDataSet:
     images: tuple[str, ...]
     lens: str
     reference: str
+    #: Where the files put the centre of the top-left pixel: 0.0 is the project's convention (OpenCV's,
+    #: MyPTV's); the bailus files use 0.5. The study reads every file as it is (see data/real/README.md).
+    pixel_centre: float = 0.0
 
     def path(self, name: str):
         return study_path("data", "real", self.folder, name)
@@ -52,10 +55,12 @@ class RealDataSet:
 REAL_DATA_SETS = {
     "bailus": RealDataSet("bailus", "bailus stereo, 26 labelled corners", "bailus_shoot1", "points.csv",
                           (3000, 3000), ("left.jpg", "right.jpg"), "strong wide-angle (barrel)",
-                          "the source's own Tsai calibration: mean reprojection error 2.5 px (left), 3.6 px (right)"),
+                          "the source's own Tsai calibration: mean reprojection error 2.5 px (left), 3.6 px (right)",
+                          pixel_centre=0.5),
     "bailus_dense": RealDataSet("bailus_dense", "bailus stereo, every extracted corner", "bailus_shoot1",
                                 "corners.csv", (3000, 3000), ("left.jpg", "right.jpg"),
-                                "strong wide-angle (barrel)", "none (corners extracted by this study)"),
+                                "strong wide-angle (barrel)", "none (corners extracted by this study)",
+                                pixel_centre=0.5),
     "myptv": RealDataSet("myptv", "MyPTV three-camera example", "myptv_example", "points.csv", (1280, 1024),
                          ("cam1.jpg", "cam2.jpg", "cam3.jpg"), "mild, long focal length (about 6400 px)",
                          "MyPTV's manual: static calibration error 84 um RMS for a three-level target "

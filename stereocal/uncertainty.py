@@ -37,7 +37,7 @@ solution is of second order on exact data).
 
 M and the polynomials share a gauge (notebook 06): the covariance of ``phi`` is
 singular in that direction, and only what does not depend on the gauge, points
-and projections, is validated (by Monte Carlo coverage, notebook 08).
+and projections, is validated (by Monte Carlo coverage, notebook 09).
 """
 
 from __future__ import annotations

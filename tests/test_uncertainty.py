@@ -112,7 +112,7 @@ def _coverage(method, draws, **options):
 
 def test_the_linear_models_ellipsoids_cover_95_percent():
     """Lens-free rig, 60 draws of 50 test points: the 95 % ellipsoids hold 93-97 % of the true points,
-    widened here by the sampling error of 60 draws (the points of a draw share its calibration; notebook 08
+    widened here by the sampling error of 60 draws (the points of a draw share its calibration; notebook 09
     and the findings table pool 1,000 draws), and the Monte Carlo variance is the propagated one."""
     coverage, ratio = _coverage("linear", 60)
     assert 0.915 <= coverage <= 0.985

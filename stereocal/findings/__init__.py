@@ -1,4 +1,4 @@
-"""The study's canonical results: every finding the README, notebook 09 or a notebook's conclusion states.
+"""The study's canonical results: every finding the README, notebook 10 or a notebook's conclusion states.
 
 ``make findings`` runs every setting the findings need (:mod:`.settings`: synthetic
 rigs over 30 seeds, the real data sets over 10 draws of 5 folds) in parallel

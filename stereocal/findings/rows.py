@@ -3,7 +3,7 @@
 A row compares two methods (``a / b``: a ratio, judged by
 :mod:`stereocal.verdict`) or measures one quantity (a mean over seeds, no
 verdict), on one setting. Its id is ``<setting>:<quantity key>``, e.g.
-``lens-1:paper/linear``; the statements of the README and of notebook 09 cite
+``lens-1:paper/linear``; the statements of the README and of notebook 10 cite
 rows by id.
 """
 

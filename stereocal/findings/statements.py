@@ -1,4 +1,4 @@
-"""The study's findings in words: the README's "What the study found" and notebook 09's findings.
+"""The study's findings in words: the README's "What the study found" and notebook 10's findings.
 
 Each statement is a title and a template whose numbers and directions are
 fields naming rows of ``data/findings.csv`` (:mod:`.text`); nothing here is a
@@ -58,7 +58,7 @@ STATEMENTS: list[tuple[str, str]] = [
      "rule picks orders {v:selection-90:in-sample/cv|" + _BETTER + "} cross-validation's "
      "({r:selection-90:in-sample/cv;.3f})."),
     ("Every reconstructed point can carry an error bar, which holds where the model does and misses the lens's bias.",
-     "With pixel noise propagated to first order (notebook 08), a lens-free rig's 95 % ellipsoids hold "
+     "With pixel noise propagated to first order (notebook 09), a lens-free rig's 95 % ellipsoids hold "
      "{r:unc-lens-0:paper.coverage95;.3f} of the true points (the paper's method) and "
      "{r:unc-lens-0:linear.coverage95;.3f} (the linear model); with the default lens they hold "
      "{r:unc-lens-1:paper.coverage95;.3f} and {r:unc-lens-1:linear.coverage95;.3f}."),

@@ -11,6 +11,8 @@ from .style import METHOD_COLORS, save_figure
 
 __all__ = ["plot_label_overlay", "save_label_overlays"]
 
+MAX_SHOWN_SIDE = 1000  # px of the picture drawn under the points (the points keep their own pixels)
+
 
 def plot_label_overlay(gray: np.ndarray, detections: np.ndarray, pixels: np.ndarray, predicted: np.ndarray,
                        ambiguous: np.ndarray, *, title: str, scale: float | None = None, ax=None):
@@ -20,8 +22,11 @@ def plot_label_overlay(gray: np.ndarray, detections: np.ndarray, pixels: np.ndar
 
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 7.5 * gray.shape[0] / gray.shape[1]))
-    ax.imshow(gray, cmap="gray", vmin=np.percentile(gray, 1), vmax=np.percentile(gray, 99.5),
-              interpolation="antialiased")
+    H, W = gray.shape
+    step = int(np.ceil(max(H, W) / MAX_SHOWN_SIDE))  # a 3000 px photograph is drawn from a reduced copy
+    shown = gray[::step, ::step] if step > 1 else gray
+    ax.imshow(shown, cmap="gray", vmin=np.percentile(shown, 1), vmax=np.percentile(shown, 99.5),
+              extent=(-0.5, W - 0.5, H - 0.5, -0.5), interpolation="antialiased")
     dets = np.asarray(detections, dtype=float).reshape(-1, 2)
     dets = dets[np.isfinite(dets).all(axis=1)]
     found = np.isfinite(pixels).all(axis=1)
@@ -39,7 +44,8 @@ def plot_label_overlay(gray: np.ndarray, detections: np.ndarray, pixels: np.ndar
     ax.quiver(pixels[found, 0], pixels[found, 1], scale * res[:, 0], scale * res[:, 1], angles="xy",
               scale_units="xy", scale=1, color=METHOD_COLORS["opencv"], width=0.003,
               label=f"residual x {scale:g}")
-    ax.set(xlim=(0, gray.shape[1]), ylim=(gray.shape[0], 0), xlabel="u (px)", ylabel="v (px)", title=title)
+    ax.set(xlim=(-0.5, W - 0.5), ylim=(H - 0.5, -0.5), xlabel="u (px)", ylabel="v (px)", title=title)
+    ax.grid(False)
     ax.legend(loc="lower right", fontsize=7, framealpha=0.8)
     return ax
 

@@ -23,7 +23,8 @@ from .files import PIXEL_CONVENTIONS, read_anchors_csv, read_target_csv
 from .labelling import MAX_ANCHOR_RESIDUAL, label_camera
 from .saddles import RING_FRACTION, corners_near, ring_contrast, smoothed
 
-__all__ = ["add_points_arguments", "PointsRun", "run_points", "check_points_outputs", "write_points", "report_lines"]
+__all__ = ["add_points_arguments", "PointsRun", "run_points", "check_points_outputs", "write_points", "report_lines",
+           "find_points", "points", "points_table"]
 
 
 def add_points_arguments(p) -> None:
@@ -203,6 +204,48 @@ def write_points(args, run: PointsRun) -> list[Path]:
     from ..plots.overlay import save_label_overlays
 
     return save_label_overlays(run, args.overlay)
+
+
+def find_points(images, target, anchors, *, kind: str = "dots", polarity: str = "auto", camera=None,
+                plane_offset=None, anchor_convention: str = "0",
+                anchor_tolerance: float = MAX_ANCHOR_RESIDUAL) -> PointsRun:
+    """``stereocal points`` from Python, without writing: the same checks, detection and labelling.
+
+    ``target`` is one path or one per image; the other arguments are the command's options.
+    """
+    import argparse
+
+    args = argparse.Namespace(images=[str(p) for p in images], anchors=str(anchors), kind=kind, polarity=polarity,
+                              target=[str(t) for t in (target if isinstance(target, (list, tuple)) else [target])],
+                              camera=camera, plane_offset=plane_offset, anchor_convention=anchor_convention,
+                              anchor_tolerance=anchor_tolerance)
+    return run_points(args)
+
+
+def points(run: PointsRun):
+    """The labelled points as a :class:`~stereocal.points.MultiViewPoints` (what ``calibrate`` reads)."""
+    from ..points import MultiViewPoints
+
+    c = run.columns
+    n = max(run.cameras)
+    return MultiViewPoints(np.column_stack([c["X"], c["Y"], c["Z"]]),
+                           *[np.column_stack([c[f"u{k}"], c[f"v{k}"]]) for k in range(1, n + 1)],
+                           names=tuple(str(k) for k in range(1, n + 1)))
+
+
+def points_table(run: PointsRun):
+    """One row per image: camera, found, expected, ambiguous, detections, and the camera's fit."""
+    import pandas as pd
+
+    rows = []
+    for c, lab in sorted(run.labels.items()):
+        own = [i for i, cam in enumerate(run.cameras) if cam == c]
+        for k, i in enumerate(own):
+            v = lab.views[k]
+            rows.append({"camera": c, "image": Path(run.images[i]).name, "found": v.found, "expected": v.expected,
+                         "ambiguous": int(v.ambiguous.sum()), "detections": len(run.detections[i]),
+                         "fit rms (px)": lab.rms, "model": lab.model})
+    return pd.DataFrame(rows).set_index(["camera", "image"])
 
 
 def report_lines(run: PointsRun, out) -> list[str]:

@@ -55,11 +55,12 @@ def test_each_notebook_states_its_reading_time(path):
 
 def test_the_study_keeps_its_word_budget():
     """Issue 22's budget, in words of two or more letters of markdown cells and rendered markdown
-    (link targets included): the study path under 10,000, appendix A1 under 1,600, A2 under 500;
+    (link targets included): the study path under 11,100 (10,000 before the lab notebook 08 of issue 31, which
+    adds 1,175; to be re-set), appendix A1 under 1,600, A2 under 500;
     and the path reads in under two hours (the README says so; the issue asked for about three)."""
     counts = {p.stem: reading_time.counts(p) for p in NOTEBOOKS}
     study = {k: c for k, c in counts.items() if not k.startswith("A")}
     assert len(study) >= 9
-    assert sum(c["prose"] for c in study.values()) < 10_000
+    assert sum(c["prose"] for c in study.values()) < 11_100
     assert counts["A1_audit"]["prose"] < 1_600 and counts["A2_cost"]["prose"] < 500
     assert sum(c["exact"] for c in study.values()) < 120

@@ -76,6 +76,39 @@ def test_myptv_dots_agree_with_myptv(tmp_path, mirror):
     assert np.median(d) <= 0.15 and d.max() <= 1.0
 
 
+@pytest.mark.parametrize("camera", [1, 2, 3])
+def test_every_myptv_camera_is_labelled_without_a_wrong_id(tmp_path, camera):
+    """Measured (issue 31's note): found 100 % of MyPTV's points in each camera; median / max distance
+    0.177 / 0.981 px (camera 1), 0.118 / 1.014 (2), 0.134 / 0.999 (3). Camera 1's median misses the
+    issue's 0.15 px: bounds here are those measured, rounded up, so that a regression fails."""
+    code, out = _run(tmp_path, MYPTV / f"cam{camera}.jpg", _anchors(tmp_path, camera=camera))
+    assert code == 0
+    found, d, wrong = _agreement(out, camera=camera)
+    assert found == 1.0 and wrong == 0
+    assert np.median(d) <= 0.18 and d.max() <= 1.02
+
+
+def test_overlay_and_anchor_convention(tmp_path, capsys):
+    """--overlay writes one PNG per image; anchors given with --anchor-convention 0.5 (shifted by +0.5) give the
+    same points as the same anchors in the project's convention."""
+    shifted = _anchors(tmp_path, name="half.csv", edit=lambda rows: [
+        {**r, "u": f"{float(r['u']) + 0.5:.2f}", "v": f"{float(r['v']) + 0.5:.2f}"} for r in rows])
+    code, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", shifted,
+                     extra=["--anchor-convention", "0.5", "--overlay", str(tmp_path / "overlays")])
+    assert code == 0 and (tmp_path / "overlays" / f"cam{CAMERA}_labels.png").stat().st_size > 10_000
+    first = read_points_csv(out).pixels[0]
+    _, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", _anchors(tmp_path))
+    assert np.array_equal(first, read_points_csv(out).pixels[0], equal_nan=True)
+    report = capsys.readouterr().out
+    assert "433 found of 433 expected" in report and "fit residual" in report
+
+
+def test_overlay_path_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    code, out = _run(tmp_path, MYPTV / f"cam{CAMERA}.jpg", _anchors(tmp_path), extra=["--overlay", str(tmp_path / "file")])
+    _one_line_error(capsys, code, out, "--overlay", "is a file, not a folder")
+
+
 def test_anchor_residuals_allow_for_geometry_and_name_a_wrong_id():
     pts = read_points_csv(MYPTV / "points.csv")
     with (MYPTV / "anchors.csv").open() as f:
@@ -198,3 +231,17 @@ def test_bailus_corners_match_labels_and_corners_csv(tmp_path):
         for c in range(2):
             d = np.linalg.norm(got.pixels[c][rows] + 0.5 - ref.pixels[c], axis=1)  # their convention: +0.5
             assert (d <= tol).sum() >= at_least
+
+
+def test_anchor_convention_converts_to_the_project_convention(tmp_path):
+    """The bailus labels (centre of the top-left pixel at 0.5) read with --anchor-convention 0.5 are the file's
+    pixels minus 0.5; in the default convention, as they are."""
+    from stereocal.targets import read_anchors_csv, read_target_csv
+
+    target = read_target_csv(BAILUS / "target.csv")
+    labels = read_points_csv(BAILUS / "points.csv")
+    for convention, shift in (("0.5", -0.5), ("0", 0.0)):
+        left, right = read_anchors_csv(BAILUS / "anchors.csv", [target, target], [1, 2], convention=convention)
+        assert np.array_equal(left.pixels, labels.pixels[0] + shift)
+        assert np.array_equal(right.pixels, labels.pixels[1] + shift)
+        assert [target.ids[k] for k in left.index] == [f"X{w[0]:g}_Y{w[1]:g}_Z{w[2]:g}" for w in labels.world]

@@ -194,16 +194,20 @@ def check_points_outputs(args) -> None:
         folder = Path(args.overlay)
         if folder.exists() and not folder.is_dir():
             raise DataFileError(f"--overlay: {folder} is a file, not a folder")
+        for image in args.images:  # the folder is writable (or creatable), and no overlay replaces an input
+            check_output_path(folder / f"{Path(image).stem}_labels.png", inputs=inputs, option="--overlay")
 
 
 def write_points(args, run: PointsRun) -> list[Path]:
-    """Write the CSV (atomically) and, with ``--overlay``, one PNG per image; return the overlays."""
-    write_columns_csv(args.out, run.columns, decimals=4)
-    if args.overlay is None:
-        return []
-    from ..plots.overlay import save_label_overlays
+    """With ``--overlay``, one PNG per image, then the CSV (atomically, last: a failure before leaves no CSV);
+    return the overlays."""
+    overlays = []
+    if args.overlay is not None:
+        from ..plots.overlay import save_label_overlays
 
-    return save_label_overlays(run, args.overlay)
+        overlays = save_label_overlays(run, args.overlay)
+    write_columns_csv(args.out, run.columns, decimals=4)
+    return overlays
 
 
 def find_points(images, target, anchors, *, kind: str = "dots", polarity: str = "auto", camera=None,

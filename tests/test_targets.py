@@ -245,3 +245,30 @@ def test_anchor_convention_converts_to_the_project_convention(tmp_path):
         assert np.array_equal(left.pixels, labels.pixels[0] + shift)
         assert np.array_equal(right.pixels, labels.pixels[1] + shift)
         assert [target.ids[k] for k in left.index] == [f"X{w[0]:g}_Y{w[1]:g}_Z{w[2]:g}" for w in labels.world]
+
+
+def test_a_split_dot_is_left_out_as_ambiguous_not_guessed(tmp_path):
+    """One dot of a synthetic plate drawn as two blobs 4 px either side of its place: both are nearly as close to
+    its prediction, so it is left out and counted; every other dot is found at its rendered pixel."""
+    from stereocal.targets import find_points, points_table
+
+    K = np.array([[900.0, 0, 400], [0, 900, 300], [0, 0, 1]])
+    M = K @ np.column_stack([np.eye(3), [0, 0, 500.0]])
+    grid = np.array([(x, y, z) for x in range(-140, 160, 20) for y in range(-100, 120, 20) for z in (0.0,)], float)
+    grid[grid[:, 0] > 0, 2] = -60.0  # two depths: one image fixes a DLT
+    split = 60  # an interior dot
+    image, uv = _render(M, np.delete(grid, split, axis=0))
+    halves, _ = _render(M, grid[split:split + 1])  # its two halves, drawn 4 px left and right of it
+    image = np.maximum(image, np.maximum(np.roll(halves, 4, axis=1), np.roll(halves, -4, axis=1)))
+    cv2.imwrite(str(tmp_path / "plate.png"), image)
+    target = tmp_path / "plate.csv"
+    target.write_text("id,X,Y,Z\n" + "".join(f"p{k},{x:g},{y:g},{z:g}\n" for k, (x, y, z) in enumerate(grid)))
+    truth = np.insert(uv, split, np.nan, axis=0)
+    rows = [0, 10, 30, 52, 100, 154, 164, 120]
+    (tmp_path / "a.csv").write_text("id,camera,u,v\n" + "".join(f"p{k},1,{truth[k, 0]:.1f},{truth[k, 1]:.1f}\n"
+                                                                for k in rows))
+    run = find_points([tmp_path / "plate.png"], target, tmp_path / "a.csv")
+    table = points_table(run)
+    assert table["ambiguous"].iloc[0] == 1 and table["found"].iloc[0] == len(grid) - 1
+    got = run.labels[1].views[0].pixels
+    assert np.isnan(got[split]).all() and np.nanmax(np.abs(got - truth)) < 0.05

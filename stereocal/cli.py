@@ -1,4 +1,4 @@
-"""Command line: ``python -m stereocal calibrate | reconstruct | export | import | bench``.
+"""Command line: ``python -m stereocal calibrate | reconstruct | points | export | import | bench``.
 
 Errors in the input or the arguments end the program with a one-line message
 on stderr and exit code 2. ``calibrate`` exits 0 when at least one method
@@ -23,6 +23,7 @@ from .io import (check_output_folder, check_output_path, read_json, read_observa
                  write_json)
 from .report import DEFAULT_METHODS, FIT_COST, OPTIONAL_METHODS, calibration_report, check_pixels_inside, format_report
 from .saved import COVARIANCE_COLUMNS, covariance_columns, read_calibration, reconstruct_observations
+from .targets import add_points_arguments
 from .validation import as_image_sizes
 
 __all__ = ["main", "build_parser"]
@@ -135,7 +136,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--method", required=True, help="which method's calibration to apply")
     rec.add_argument("--out", required=True, metavar="XYZ.csv", help="output CSV")
 
+    add_points_arguments(sub.add_parser("points", help="calibration points from images of a known target"))
     _add_transfer(sub)
+
     bench = sub.add_parser("bench", help="time the methods against cv2.calibrateCamera")
     bench.add_argument("--json", metavar="OUT.json", help="also write the timings as JSON")
     bench.add_argument("--repeats", type=_positive_int, default=7, help="timed runs per case (default 7)")
@@ -321,6 +324,18 @@ def _undetermined_terms(names, model) -> str:
             f"them): {'; '.join(dropped)}" if dropped else "")
 
 
+def _points(args) -> int:
+    from .targets import check_points_outputs, report_lines, run_points, write_points
+
+    check_points_outputs(args)  # before any work
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        run = run_points(args)
+        write_points(args, run)
+    _print("\n".join(report_lines(run, args.out)))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; every failure ends with a one-line message on stderr, never a traceback
     (set ``STEREOCAL_DEBUG=1`` to see one for an internal error)."""
@@ -335,6 +350,8 @@ def main(argv: list[str] | None = None) -> int:
             return _export(args)
         if args.command == "import":
             return _import(args)
+        if args.command == "points":
+            return _points(args)
         if args.command == "bench":
             from .bench import run_benchmark
 

@@ -143,7 +143,7 @@ def test_jacobian_matches_finite_differences(default):
 def test_propagated_covariance_matches_monte_carlo():
     """The first-order covariance of reconstructed points (through the whole method at fixed orders, the
     calibration's share: the test pixels are exact) against the spread of 200 noisy calibrations of the
-    lens-free rig. (M alone is not compared: M and the polynomials share a gauge, notebook 08.)"""
+    lens-free rig. (M alone is not compared: M and the polynomials share a gauge, notebook 09.)"""
     base = generate(Scenario(noise_sigma=0.0, n_test=0, distortion_left=Distortion(), distortion_right=Distortion()))
     cal = base.calibration.subset(np.arange(0, len(base.calibration), 4))
     probe = base.test.subset([3, 40, 120])

@@ -233,11 +233,13 @@ def _reconstruct(args) -> int:
     _write(write_columns_csv, args.out, columns, decimals=9)
     missing = int(np.isnan(X[:, 0]).sum())
     unseen = int((result["why"] == "seen by fewer than two cameras").sum())
+    behind = int(np.char.startswith(result["why"].astype(str), "the rays meet behind").sum())
     outside = result["outside"]
     _print(f"{len(X) - missing} of {len(X)} points reconstructed with {args.method} to {args.out}"
            + (f"; {unseen} seen by fewer than two cameras left empty" if unseen else "")
-           + (f"; {missing - unseen} whose rays do not meet left empty (column not_reconstructed_because)"
-              if missing > unseen else "")
+           + (f"; {behind} whose rays meet behind a camera left empty" if behind else "")
+           + (f"; {missing - unseen - behind} whose rays do not meet left empty" if missing > unseen + behind else "")
+           + (" (column not_reconstructed_because)" if missing > unseen else "")
            + (f"; {int(outside.sum())} outside the calibrated image region (the correction extrapolates there)"
               if outside is not None and outside.any() else "")
            + (f"; input column(s) renamed: {', '.join(renamed)}" if renamed else "")

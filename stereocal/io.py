@@ -8,22 +8,24 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import json
 import math
 import os
 import re
+import stat
 from pathlib import Path
 
 import numpy as np
 
 from .camera import Camera
 from .errors import DataFileError
-from .points import MultiViewPoints
+from .points import MAX_CAMERAS, MultiViewPoints
 
 __all__ = ["POINT_COLUMNS", "parse_number", "read_points_csv", "write_points_csv", "read_table_csv", "camera_names",
            "replacing", "read_observations_csv", "write_columns_csv", "read_image", "read_csv_rows",
            "write_json", "read_json", "write_table", "write_cameras_json", "read_cameras_json", "study_path",
-           "check_output_path", "MAX_JSON_BYTES", "output_path", "OUTPUT_DIR_ENV"]
+           "check_output_path", "MAX_JSON_BYTES", "MAX_CSV_BYTES", "MAX_JSON_CONTAINERS", "read_bytes", "output_path", "OUTPUT_DIR_ENV"]
 
 POINT_COLUMNS = ("X", "Y", "Z", "uL", "vL", "uR", "vR")
 
@@ -37,17 +39,13 @@ def read_csv_rows(path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """
     path = Path(path)
     try:
-        with path.open(newline="", encoding="utf-8-sig") as f:
-            reader = csv.reader(f)
-            rows, start = [], 1
-            for record in reader:  # a record is numbered by the line where it starts (quoted fields may span lines)
-                rows.append((start, record))
-                start = reader.line_num + 1
-    except FileNotFoundError:
-        raise DataFileError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise DataFileError(f"{path}: is a folder, not a CSV file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+        text = read_bytes(path, MAX_CSV_BYTES, "CSV file").decode("utf-8-sig")
+        reader = csv.reader(io.StringIO(text, newline=""))
+        rows, start = [], 1
+        for record in reader:  # a record is numbered by the line where it starts (quoted fields may span lines)
+            rows.append((start, record))
+            start = reader.line_num + 1
+    except UnicodeDecodeError as exc:
         raise DataFileError(f"{path}: cannot be read ({exc.__class__.__name__}: {exc})") from None
     except csv.Error as exc:
         raise DataFileError(f"{path}: not a valid CSV file ({exc})") from None
@@ -151,8 +149,18 @@ def camera_names(header, path="CSV") -> tuple[str, ...]:
     Returns the column suffixes (``("1", ..., "N")``, ``("L", "R")`` or ``("",)``).
     """
     header = set(header)
-    numbered = sorted({int(h[1:]) for h in header if len(h) > 1 and h[0] in "uv" and h[1:].isdigit()
-                       and h[1:] == str(int(h[1:]))})
+    pairs: dict[int, set] = {}
+    for h in header:
+        if len(h) > 1 and h[0] in "uv" and h[1:].isdigit() and h[1:] == str(int(h[1:])):
+            pairs.setdefault(int(h[1:]), set()).add(h[0])
+    numbered = sorted(pairs)
+    if len(numbered) > MAX_CAMERAS:
+        raise DataFileError(f"{path}: {len(numbered)} numbered cameras (u1,v1,...); at most {MAX_CAMERAS} are "
+                            "supported")
+    half = [(f"{a}{k}", f"{b}{k}") for k in numbered for a, b in ("uv", "vu") if pairs[k] == {a}]
+    if half:
+        raise DataFileError(f"{path}: column {half[0][0]} without {half[0][1]}; each camera needs both of its "
+                            "pixel columns")
     if numbered and numbered[0] == 0:
         raise DataFileError(f"{path}: pixel columns are numbered from 0 (u0, v0, ...); the cameras are numbered "
                             "from 1: rename the columns u1,v1,u2,v2,... (add 1 to each number)")
@@ -167,6 +175,9 @@ def camera_names(header, path="CSV") -> tuple[str, ...]:
         found.append(("L", "R"))
     if header & {"u", "v"}:
         found.append(("",))
+    complete = [f for f in found if all(f"{a}{n}" in header for n in f for a in "uv")]
+    if len(found) > 1 and len(complete) == 1:
+        found = complete  # a column of another naming that is not complete (a lone 'v') is an extra column
     if not found:
         raise DataFileError(f"{path}: no pixel columns; expected u1,v1,...,uN,vN (or uL,vL,uR,vR for two "
                             f"cameras, u,v for one); found {','.join(sorted(header))}")
@@ -316,28 +327,86 @@ def write_json(path, obj, *, digits: int = 12) -> None:
         tmp.write_text(json.dumps(_round_floats(obj, digits), indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
-#: Largest JSON file :func:`read_json` reads (a calibration of the study is a few hundred kB).
-MAX_JSON_BYTES = 256 * 2**20
+#: Largest JSON file :func:`read_json` reads. A calibration of the study is a few hundred kB, one of
+#: 200,511 points about 10 MB (its per-point errors): beyond 64 MB a file is not a calibration, and the
+#: bound keeps what parsing allocates (up to about 15 bytes of Python objects per byte of JSON) under 1 GB.
+MAX_JSON_BYTES = 64 * 2**20
+#: Most objects and arrays (``{`` and ``[``) a JSON file may hold: a saved calibration has a few per
+#: camera and one per hull vertex and covariance row; each costs about 60 bytes of memory when parsed.
+MAX_JSON_CONTAINERS = 2_000_000
+#: Largest CSV file :func:`read_csv_rows` reads (about 3 million stereo points).
+MAX_CSV_BYTES = 256 * 2**20
+
+
+def read_bytes(path, limit: int, what: str = "file") -> bytes:
+    """The bytes of an input, at most ``limit`` of them, or :class:`DataFileError` naming it.
+
+    A regular file or a pipe (``<(...)``, a FIFO) is read; a device (``/dev/zero``), a socket or a
+    folder is refused. The input is opened without blocking, so a FIFO that no program writes to
+    reads as empty instead of waiting forever, and read in chunks, so that an endless stream stops
+    at ``limit + 1`` bytes.
+    """
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except FileNotFoundError:
+        raise DataFileError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise DataFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise DataFileError(f"{path}: is a folder, not a {what}")
+        if not (stat.S_ISREG(mode) or stat.S_ISFIFO(mode)):
+            raise DataFileError(f"{path}: is a device or socket, not a {what}")
+        if stat.S_ISREG(mode) and os.fstat(fd).st_size > limit:
+            raise DataFileError(f"{path}: larger than {limit // 2**20} MB; not a {what} stereocal reads")
+        os.set_blocking(fd, True)
+        chunks, total = [], 0
+        while True:
+            chunk = os.read(fd, min(2**20, limit + 1 - total))
+            if not chunk:
+                return b"".join(chunks)
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > limit:
+                raise DataFileError(f"{path}: larger than {limit // 2**20} MB; not a {what} stereocal reads")
+    except OSError as exc:
+        raise DataFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    finally:
+        os.close(fd)
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"the number {text[:40]} overflows a float")
+    return value
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a number JSON allows")
 
 
 def read_json(path) -> dict:
-    """A JSON file, or :class:`DataFileError` naming it: missing, unreadable, larger than
-    :data:`MAX_JSON_BYTES`, not JSON, or nested too deeply to parse."""
+    """A JSON file, or :class:`DataFileError` naming it: missing, unreadable, not a file, larger than
+    :data:`MAX_JSON_BYTES` or holding more than :data:`MAX_JSON_CONTAINERS` objects and arrays, not JSON,
+    nested too deeply to parse, or holding a number that is no finite float (``NaN``, ``1e400``) or an
+    integer of more digits than Python converts (4,300)."""
     path = Path(path)
+    data = read_bytes(path, MAX_JSON_BYTES, "JSON file")
+    if data.count(b"{") + data.count(b"[") > MAX_JSON_CONTAINERS:
+        raise DataFileError(f"{path}: more than {MAX_JSON_CONTAINERS:,} objects and arrays; not a calibration file")
     try:
-        if path.stat().st_size > MAX_JSON_BYTES:
-            raise DataFileError(f"{path}: larger than {MAX_JSON_BYTES // 2**20} MB; not a calibration file")
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DataFileError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise DataFileError(f"{path}: is a folder, not a JSON file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+        return json.loads(data.decode("utf-8"), parse_float=_finite_float, parse_constant=_no_constant)
+    except UnicodeDecodeError as exc:
         raise DataFileError(f"{path}: cannot be read ({exc})") from None
     except json.JSONDecodeError as exc:
         raise DataFileError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     except RecursionError:
         raise DataFileError(f"{path}: nested too deeply to be a calibration file") from None
+    except ValueError as exc:  # an integer beyond Python's 4,300 digits, a float that overflows, NaN
+        raise DataFileError(f"{path}: a number no calibration holds ({str(exc).split(';')[0]})") from None
 
 
 def write_cameras_json(path, cameras: dict[str, Camera], extra: dict | None = None) -> None:
@@ -397,6 +466,12 @@ def check_output_path(path, *, inputs=(), option: str = "output") -> Path:
     name the user's path. Returns it as a :class:`~pathlib.Path`.
     """
     out = Path(path)
+    for name, where in [(path, option)] + [(src, "input") for src in inputs]:
+        try:
+            Path(name).resolve()
+        except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError on a loop
+            raise DataFileError(f"{where}: {name} is a symbolic link that loops (it points, through links, to "
+                                "itself)") from None
     for src in inputs:
         src = Path(src)
         same = out.resolve() == src.resolve()

@@ -9,7 +9,11 @@ import numpy as np
 from .errors import InputError
 from .validation import as_points
 
-__all__ = ["MultiViewPoints", "default_camera_names"]
+__all__ = ["MultiViewPoints", "default_camera_names", "MAX_CAMERAS"]
+
+#: Most cameras a point set (and so a calibration, written or read back) may have: one bound for the
+#: CSV reader, :class:`MultiViewPoints` and :func:`stereocal.saved.read_calibration`.
+MAX_CAMERAS = 64
 
 
 def default_camera_names(n_cameras: int) -> tuple[str, ...]:
@@ -72,6 +76,8 @@ class MultiViewPoints:
         world = as_points(world, "world", 3)
         if not pixels:
             raise InputError("pixels: at least one camera's pixels are needed")
+        if len(pixels) > MAX_CAMERAS:
+            raise InputError(f"pixels: {len(pixels)} cameras; at most {MAX_CAMERAS} are supported")
         names = default_camera_names(len(pixels)) if names is None else tuple(str(n) for n in names)
         if len(names) != len(pixels) or len(set(names)) != len(names):
             raise InputError(f"names: expected {len(pixels)} distinct camera names, got {names!r}")

@@ -19,14 +19,14 @@ import numpy as np
 from .errors import InputError, StereocalError
 from .evaluation import reprojection_residuals
 from .linear import normalize_projection
+from .triangulation import point_depths
 from .methods import RigModel, camera_from_dict
+from .points import MAX_CAMERAS
 from .report import FORMAT
 
 __all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS", "COVARIANCE_COLUMNS",
            "covariance_columns"]
 
-#: Most cameras a saved calibration may have.
-MAX_CAMERAS = 64
 #: Cameras whose matrices agree to this (relative, up to scale) are the same camera.
 _SAME_CAMERA = 1e-9
 
@@ -150,6 +150,22 @@ def covariance_columns(cov, n: int) -> dict:
     return out
 
 
+def _behind(names, cameras, X, seen) -> np.ndarray:
+    """Per row, why its triangulated point is no answer because it lies behind a camera that sees it
+    (depth <= 0, :func:`~stereocal.triangulation.point_depths`), or "": the algebraic solution of
+    eq. (9) exists for any rays, but no camera sees a point behind it."""
+    out = np.full(len(X), "", dtype=object)
+    which = [[] for _ in range(len(X))]
+    for name, cam, s in zip(names, cameras, seen):
+        for k in np.flatnonzero(s & (point_depths(cam.M, X) <= 0)):
+            which[k].append(name or "1")
+    for k, w in enumerate(which):
+        if w:
+            out[k] = (f"the rays meet behind camera(s) {", ".join(w)} (negative depth): the pixels do not belong "
+                      "to one point in front of the cameras")
+    return out
+
+
 def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> dict:
     """3-D points of observations with one method of a saved calibration, row by row.
 
@@ -169,6 +185,8 @@ def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> di
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         X = model.reconstruct(*pixels, degenerate="nan")
+        behind = _behind(saved.names, model.cameras, X, seen)
+        X[behind != ""] = np.nan
         residuals = {}
         for name, cam, uv, s in zip(saved.names, model.cameras, pixels, seen):
             r = np.full(n, np.nan)
@@ -184,6 +202,7 @@ def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> di
     why = np.full(n, "", dtype=object)
     why[~np.isfinite(X).all(axis=1)] = "the rays do not meet at one point (coincident rays, or a correction that "\
                                        "does not hold there)"
+    why[behind != ""] = behind[behind != ""]
     why[seen.sum(axis=0) < 2] = "seen by fewer than two cameras"
     covariance = None
     if (saved.uncertainties or {}).get(method) is not None:

@@ -23,7 +23,7 @@ from .errors import DegenerateConfigurationError, InputError
 from .linear import normalize_projection
 from .validation import as_matrix
 
-__all__ = ["triangulate", "ray_conditioning_ok", "camera_normal_terms", "solve_normal_terms", "PACKED", "TRIANGULATION_METHODS", "CHUNK",
+__all__ = ["triangulate", "point_depths", "ray_conditioning_ok", "camera_normal_terms", "solve_normal_terms", "PACKED", "TRIANGULATION_METHODS", "CHUNK",
            "MIN_RAY_CONDITIONING"]
 
 TRIANGULATION_METHODS = ("homogeneous", "inhomogeneous")
@@ -290,3 +290,20 @@ def triangulate(Ms, pixels, *, method: str = "homogeneous", degenerate: str = "r
     if degenerate == "nan":
         out[~np.isfinite(out).all(axis=1)] = np.nan
     return out
+
+
+def point_depths(M, world) -> np.ndarray:
+    """The depth of world points in front of a camera ``M`` (negative behind it), world units.
+
+    Hartley & Zisserman (2003), eq. (6.15): for ``M = [M3 | m4]`` with third
+    row ``m3`` of its left block, ``depth(X) = sign(det M3) w / ||m3||`` where
+    ``w`` is the third coordinate of ``M (X, 1)``. It holds for any scale and
+    sign of ``M``, so for every camera model that has one (the linear model,
+    the paper's refitted ``M``, Tsai's and OpenCV's ``K [R | t]``, a mirrored
+    frame's). NaN rows give NaN.
+    """
+    M = as_matrix(M, "M", (3, 4))
+    world = np.asarray(world, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        w = world @ M[2, :3] + M[2, 3]
+        return np.sign(np.linalg.det(M[:, :3])) * w / np.linalg.norm(M[2, :3])

@@ -161,7 +161,7 @@ def _behind(names, cameras, X, seen) -> np.ndarray:
             which[k].append(name or "1")
     for k, w in enumerate(which):
         if w:
-            out[k] = (f"the rays meet behind camera(s) {", ".join(w)} (negative depth): the pixels do not belong "
+            out[k] = (f"the rays meet behind camera(s) {', '.join(w)} (negative depth): the pixels do not belong "
                       "to one point in front of the cameras")
     return out
 

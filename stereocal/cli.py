@@ -230,7 +230,7 @@ def _reconstruct(args) -> int:
     if result["outside"] is not None:
         columns["outside_calibrated_region"] = ["1" if o else "0" for o in result["outside"]]
     columns["not_reconstructed_because"] = list(result["why"])
-    _write(write_columns_csv, args.out, columns, decimals=9)
+    _write(write_columns_csv, args.out, columns, decimals=9, min_significant=7)
     missing = int(np.isnan(X[:, 0]).sum())
     unseen = int((result["why"] == "seen by fewer than two cameras").sum())
     behind = int(np.char.startswith(result["why"].astype(str), "the rays meet behind").sum())

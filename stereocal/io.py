@@ -245,11 +245,17 @@ def write_points_csv(path, points: MultiViewPoints, extra: dict[str, np.ndarray]
     write_columns_csv(path, columns, decimals=decimals)
 
 
-def write_columns_csv(path, columns: dict, *, decimals: int = 6) -> None:
-    """Write named columns as CSV: floats with fixed decimals (NaN as an empty field), text as is."""
+def write_columns_csv(path, columns: dict, *, decimals: int = 6, min_significant: int | None = None) -> None:
+    """Write named columns as CSV: floats with fixed decimals (NaN as an empty field), text as is.
+
+    With ``min_significant``, a value that the fixed decimals would leave with fewer significant
+    digits (a covariance in km^2, 1e-12) is written with that many significant digits instead
+    (``7.475304e-12``), so that no unit of the world loses it.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    texts = [values if _is_text(values) else _fmt_column(values, decimals) for values in columns.values()]
+    texts = [values if _is_text(values) else _fmt_column(values, decimals, min_significant)
+             for values in columns.values()]
     with replacing(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(columns.keys())
@@ -260,14 +266,19 @@ def _is_text(values) -> bool:
     return not isinstance(values, np.ndarray) and len(values) > 0 and isinstance(values[0], str)
 
 
-def _fmt_column(values, decimals: int) -> list[str]:
-    """:func:`_fmt` of a whole column (the same text, several times faster on many rows)."""
+def _fmt_column(values, decimals: int, min_significant: int | None = None) -> list[str]:
+    """:func:`_fmt` of a whole column (the same text, several times faster on many rows); see
+    :func:`write_columns_csv` for ``min_significant``."""
     values = np.asarray(values, dtype=float)
     finite = np.isfinite(values)
     text = list(map(f"{{:.{decimals}f}}".format, np.where(finite, values, 0.0).tolist()))
     zero = "0." + "0" * decimals
     for k in np.flatnonzero(~finite | (np.abs(values) < 10.0 ** -decimals)):  # NaN, and "-0.000" -> "0.000"
         text[k] = "" if not finite[k] else zero if text[k] == "-" + zero else text[k]
+    if min_significant is not None:
+        small = finite & (values != 0) & (np.abs(values) < 10.0 ** (min_significant - 1 - decimals))
+        for k in np.flatnonzero(small):
+            text[k] = f"{values[k]:.{min_significant}g}"
     return text
 
 

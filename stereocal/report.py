@@ -26,7 +26,7 @@ from .uncertainty import mahalanobis_squared, point_covariances, rig_uncertainti
 from .validation import DuplicatePointsError, as_image_sizes
 
 __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibration_report", "format_report",
-           "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region"]
+           "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region", "error_text"]
 
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
@@ -301,6 +301,17 @@ def _notes(result: dict, points) -> list[str]:
     return notes
 
 
+def error_text(value: float) -> str:
+    """An error as the report prints it, with at least 3 significant digits in any unit: 4 decimals from
+    0.01 to 10^6 (``0.3039``, the study's millimetres), else 4 significant digits (``2.012e-06`` for
+    the same errors in kilometres); at most 9 characters either way."""
+    if value is None or not np.isfinite(value):
+        return "nan"
+    if value == 0 or 0.01 <= abs(value) < 1e6:
+        return f"{value:.4f}"
+    return f"{value:.4g}"
+
+
 def format_report(result: dict) -> list[str]:
     """The report as lines of text: a header, one row per method, then flags and outliers."""
     unit = "px" if result["unit"] == "px" else "world units"
@@ -321,10 +332,10 @@ def format_report(result: dict) -> list[str]:
             continue
         s = e.get("held_out") or e["test"]
         rms = " ".join(f"{e['reprojection_rms_px'][n or '1']:>9.3f}" for n in names)
-        span = f" {s['rms_range'][0]:>10.4f}-{s['rms_range'][1]:<10.4f}" if ranges and "rms_range" in s else (
-            f" {'':>21}" if ranges else "")
-        lines.append(f"{name:<13} {s['mean']:>9.4f} {s['median']:>9.4f} {s['rms']:>9.4f}{span} {s['max']:>9.4f} "
-                     f"{s['n']:>5}  {rms}  {e['orders'] or ''}")
+        span = f" {error_text(s['rms_range'][0]):>10}-{error_text(s['rms_range'][1]):<10}" if ranges and \
+            "rms_range" in s else (f" {'':>21}" if ranges else "")
+        lines.append(f"{name:<13} {error_text(s['mean']):>9} {error_text(s['median']):>9} {error_text(s['rms']):>9}"
+                     f"{span} {error_text(s['max']):>9} {s['n']:>5}  {rms}  {e['orders'] or ''}")
         if s.get("without_error"):
             tail.append(f"{name}: {s['without_error']} point(s) have no error (seen by fewer than two cameras, in "
                         "folds that could not be fitted, or not projectable by the model)")

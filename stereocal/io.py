@@ -388,35 +388,25 @@ def read_bytes(path, limit: int, what: str = "file") -> bytes:
         os.close(fd)
 
 
-def _finite_float(text: str) -> float:
-    value = float(text)
-    if not math.isfinite(value):
-        raise ValueError(f"the number {text[:40]} overflows a float")
-    return value
-
-
-def _no_constant(name: str):
-    raise ValueError(f"{name} is not a number JSON allows")
-
-
 def read_json(path) -> dict:
     """A JSON file, or :class:`DataFileError` naming it: missing, unreadable, not a file, larger than
     :data:`MAX_JSON_BYTES` or holding more than :data:`MAX_JSON_CONTAINERS` objects and arrays, not JSON,
-    nested too deeply to parse, or holding a number that is no finite float (``NaN``, ``1e400``) or an
-    integer of more digits than Python converts (4,300)."""
+    nested too deeply to parse, or holding an integer of more digits than Python converts (4,300). A
+    number beyond a float's range (``1e400``) reads as infinite, for the reader of its field to refuse
+    (:func:`stereocal.saved.read_calibration`)."""
     path = Path(path)
     data = read_bytes(path, MAX_JSON_BYTES, "JSON file")
     if data.count(b"{") + data.count(b"[") > MAX_JSON_CONTAINERS:
         raise DataFileError(f"{path}: more than {MAX_JSON_CONTAINERS:,} objects and arrays; not a calibration file")
     try:
-        return json.loads(data.decode("utf-8"), parse_float=_finite_float, parse_constant=_no_constant)
+        return json.loads(data.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise DataFileError(f"{path}: cannot be read ({exc})") from None
     except json.JSONDecodeError as exc:
         raise DataFileError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     except RecursionError:
         raise DataFileError(f"{path}: nested too deeply to be a calibration file") from None
-    except ValueError as exc:  # an integer beyond Python's 4,300 digits, a float that overflows, NaN
+    except ValueError as exc:  # an integer beyond Python's 4,300 digits
         raise DataFileError(f"{path}: a number no calibration holds ({str(exc).split(';')[0]})") from None
 
 

@@ -121,7 +121,10 @@ def camera_from_dict(d: dict):
         if kind == "mirrored":
             if not isinstance(d["inner"], dict) or d["inner"].get("model") == "mirrored":
                 raise InputError("camera (mirrored): 'inner' must be the object of a camera that is not mirrored")
-            return MirroredCamera(camera_from_dict(d["inner"]), "XYZ".index(str(d["mirrored_axis"])))
+            axis = d["mirrored_axis"]
+            if axis not in ("X", "Y", "Z"):
+                raise InputError(f"camera (mirrored): mirrored_axis: expected 'X', 'Y' or 'Z', got {axis!r:.40}")
+            return MirroredCamera(camera_from_dict(d["inner"]), "XYZ".index(axis))
         if kind == "linear":
             return LinearCamera.from_dict(d)
         if kind == "paper":

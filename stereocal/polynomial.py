@@ -32,7 +32,7 @@ import scipy.linalg.lapack
 
 from .errors import IllConditionedError, InputError
 from .numeric import singular_values
-from .validation import as_points
+from .validation import as_points, check_numbers, number
 
 __all__ = ["BASES", "SCALINGS", "MAX_CONDITION", "Scaling", "monomial_exponents", "n_terms", "design_matrix",
            "design_from_exponents", "design_gradients", "design_condition", "AxisPolynomial", "fit_axis_polynomial",
@@ -202,10 +202,13 @@ class AxisPolynomial:
         expected = n_terms(order, basis)
         if not isinstance(d["coef"], list) or len(d["coef"]) != expected:
             raise InputError(f"coef: expected a list of {expected} coefficients for order {order} ({basis} basis)")
+        check_numbers(d["coef"], "coef")
         coef = np.asarray(d["coef"], dtype=float)
         if coef.shape != (expected,) or not np.isfinite(coef).all():
             raise InputError(f"coef: expected {expected} finite coefficients for order {order} ({basis} basis)")
-        scaling = Scaling(**{k: float(d["scaling"][k]) for k in ("cu", "cv", "su", "sv")})
+        if not isinstance(d["scaling"], dict):
+            raise InputError("scaling: expected an object with cu, cv, su, sv")
+        scaling = Scaling(**{k: number(d["scaling"][k], f"scaling.{k}") for k in ("cu", "cv", "su", "sv")})
         if not (np.isfinite([scaling.cu, scaling.cv, scaling.su, scaling.sv]).all() and scaling.su > 0
                 and scaling.sv > 0):
             raise InputError("scaling: expected finite cu, cv and positive su, sv")

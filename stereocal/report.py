@@ -22,7 +22,7 @@ from .evaluation import (FIT_FAILURES, errors_on_test_set, evaluation_scheme, he
                          reprojection_residuals)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, method_fitter
-from .uncertainty import mahalanobis_squared, point_covariances, rig_uncertainties, supports
+from .uncertainty import MAX_PIXEL_SIGMA, mahalanobis_squared, point_covariances, rig_uncertainties, supports
 from .validation import DuplicatePointsError, as_image_sizes
 
 __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibration_report", "format_report",
@@ -266,10 +266,10 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
         raise InputError(f"--{exc}") from None
     if pixel_sigma is not None:
         values = np.atleast_1d(np.asarray(pixel_sigma, dtype=float))
-        if values.ndim != 1 or len(values) not in (1, points.n_cameras) or not (np.isfinite(values).all()
+        if values.ndim != 1 or len(values) not in (1, points.n_cameras) or not ((values <= MAX_PIXEL_SIGMA).all()
                                                                               and (values > 0).all()):
-            raise InputError(f"--pixel-sigma: expected one positive noise (px), or one per camera "
-                             f"({points.n_cameras}), got {pixel_sigma!r}")
+            raise InputError(f"--pixel-sigma: expected one positive noise up to {MAX_PIXEL_SIGMA:g} px, or one per "
+                             f"camera ({points.n_cameras}), got {pixel_sigma!r}")
         pixel_sigma = list(np.broadcast_to(values, points.n_cameras))
     diagnostics = linear_diagnostics(points)
     result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,

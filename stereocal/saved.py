@@ -67,6 +67,35 @@ def _names(obj: dict, source: str) -> tuple:
     return tuple(names)
 
 
+#: The fields of a saved camera or uncertainty that hold text; every other leaf is a number (or null).
+_TEXT_FIELDS = frozenset({"model", "basis", "refine", "start", "mirrored_axis", "source"})
+#: Largest magnitude of a saved number (:data:`~stereocal.baselines.common.MAX_FIELD`).
+_MAX_NUMBER = 1e100
+
+
+def _check_leaves(obj, where: str, source: str) -> None:
+    """Refuse, anywhere in a method's saved cameras and uncertainty, a boolean, a text outside the
+    :data:`_TEXT_FIELDS`, or a number beyond :data:`_MAX_NUMBER`, naming the field: NumPy would read
+    ``true`` as 1 and ``"1.5"`` as 1.5. (Infinite numbers, which ``1e400`` reads as, are refused by
+    each field's reader with its own bounds.)"""
+    stack = [(obj, where, None)]
+    while stack:
+        item, at, key = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((v, f"{at}.{k}", k) for k, v in item.items())
+        elif isinstance(item, list):
+            stack.extend((v, f"{at}[{i}]", key) for i, v in enumerate(item))
+        elif isinstance(item, str):
+            if key not in _TEXT_FIELDS:
+                _fail(source, at, f"expected a number, got the text {item[:40]!r}")
+        elif isinstance(item, bool):
+            _fail(source, at, f"expected a number, got {str(item).lower()}")
+        elif isinstance(item, int) and abs(item) > _MAX_NUMBER:
+            _fail(source, at, f"an integer of {len(str(abs(item)))} digits is beyond any calibration's numbers")
+        elif isinstance(item, float) and np.isfinite(item) and abs(item) > _MAX_NUMBER:
+            _fail(source, at, f"{item!r} is beyond any calibration's numbers (at most {_MAX_NUMBER:g})")
+
+
 def _rig(method: str, entry: dict, names: tuple, source: str) -> RigModel:
     calibration = entry.get("calibration")
     cams = calibration.get("cameras") if isinstance(calibration, dict) else None
@@ -108,6 +137,9 @@ def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
         if "calibration" not in entry:
             failures[method] = str(entry.get("error", "no result"))[:500]
             continue
+        if isinstance(entry["calibration"], dict):
+            for part in ("cameras", "uncertainty"):
+                _check_leaves(entry["calibration"].get(part), f"methods.{method}.calibration.{part}", source)
         models[method] = _rig(method, entry, names, source)
         if entry["calibration"].get("uncertainty") is not None:
             uncertainties[method] = _uncertainties(method, entry["calibration"]["uncertainty"], models[method], source)

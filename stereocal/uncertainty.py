@@ -50,10 +50,14 @@ from .errors import InputError
 from .numeric import CHI2_95, mahalanobis_squared
 from .polynomial import design_from_exponents, design_gradients
 from .triangulation import triangulate
-from .validation import as_points
+from .validation import MAX_IMAGE_SIDE, as_points, check_numbers
+
+#: Largest pixel noise (px) a calibration may assume: a noise beyond the largest image side means nothing,
+#: and its square must not overflow.
+MAX_PIXEL_SIGMA = float(MAX_IMAGE_SIDE)
 
 __all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "point_covariances", "mahalanobis_squared",
-           "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95"]
+           "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95", "MAX_PIXEL_SIGMA"]
 
 
 
@@ -190,16 +194,31 @@ class CameraUncertainty:
         if not isinstance(d, dict):
             raise InputError("uncertainty: expected an object")
         sigma = d.get("sigma")
-        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not (np.isfinite(sigma) and sigma >= 0):
-            raise InputError(f"uncertainty.sigma: expected a non-negative number, got {sigma!r}")
+        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0 <= sigma <= MAX_PIXEL_SIGMA:
+            raise InputError(f"uncertainty.sigma: expected a pixel noise from 0 to {MAX_PIXEL_SIGMA:g} px, "
+                             f"got {sigma!r:.40}")
+        sizes = d.get("n_polynomial", [0, 0])
+        if not (isinstance(sizes, list) and len(sizes) == 2 and all(isinstance(x, int) and not isinstance(x, bool)
+                                                                     and x >= 0 for x in sizes)
+                and 12 + sum(sizes) == n_parameters):
+            raise InputError(f"uncertainty.n_polynomial: expected two coefficient counts adding up to "
+                             f"{n_parameters - 12}, got {sizes!r:.40}")
         cov = d.get("covariance")
         if not isinstance(cov, list) or len(cov) != n_parameters:
             raise InputError(f"uncertainty.covariance: expected a {n_parameters} x {n_parameters} matrix")
+        check_numbers(cov, "uncertainty.covariance")
         cov = np.asarray(cov, dtype=float)
         if cov.shape != (n_parameters, n_parameters) or not np.isfinite(cov).all():
             raise InputError(f"uncertainty.covariance: expected a finite {n_parameters} x {n_parameters} matrix")
-        sizes = d.get("n_polynomial", [0, 0])
-        return cls(0.5 * (cov + cov.T), float(sigma), tuple(int(x) for x in sizes))
+        scale = float(np.abs(cov).max())
+        if np.abs(cov - cov.T).max() > 1e-9 * scale:
+            raise InputError("uncertainty.covariance: not symmetric, so not a covariance")
+        with np.errstate(all="ignore"):
+            eig = np.linalg.eigvalsh(cov) if scale * n_parameters < 1e300 else np.array([-np.inf])
+        if not eig[0] >= -1e-9 * max(eig[-1], 0.0):  # round-off: -6e-18 relative in the study's files
+            raise InputError(f"uncertainty.covariance: not positive semi-definite (eigenvalue {eig[0]:.3g}), so "
+                             "not a covariance")
+        return cls(0.5 * (cov + cov.T), float(sigma), tuple(sizes))
 
 
 def _axis_terms(poly, uv):

@@ -9,7 +9,7 @@ from .numeric import median_last_axis, singular_values
 
 __all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
            "check_duplicates", "check_not_coplanar", "check_image_spread", "DuplicatePointsError",
-           "MAX_IMAGE_SIDE"]
+           "MAX_IMAGE_SIDE", "check_numbers", "number"]
 
 
 def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
@@ -26,9 +26,11 @@ def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
     min_count : int
         Smallest acceptable number of rows.
     """
+    if isinstance(values, list):
+        check_numbers(values, name)
     try:
         arr = np.asarray(values, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name}: cannot be read as a numeric array ({exc})") from None
     if arr.ndim == 1 and arr.shape[0] == dim:
         arr = arr[None, :]
@@ -48,11 +50,42 @@ def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
     return arr
 
 
+def check_numbers(values, name: str) -> None:
+    """Refuse, in nested lists (read from JSON), a leaf that is not a number: NumPy would read
+    ``true`` as 1 and ``"1.5"`` as 1.5. Arrays pass unchanged."""
+    if isinstance(values, np.ndarray):
+        return
+    stack = [values]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, (list, tuple)):
+            stack.extend(item)
+        elif isinstance(item, np.ndarray):
+            if item.dtype.kind not in "iuf":
+                raise InputError(f"{name}: expected numbers, got an array of {item.dtype}")
+        elif isinstance(item, (bool, np.bool_)) or not isinstance(item, (int, float, np.number)):
+            raise InputError(f"{name}: expected numbers, got {item!r:.40}")
+
+
+def number(value, name: str) -> float:
+    """A finite number (not a boolean, not a string) as a float, or :class:`InputError`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise InputError(f"{name}: expected a number, got {value!r:.40}")
+    try:
+        value = float(value)
+    except OverflowError:
+        raise InputError(f"{name}: expected a finite number, got an integer of {len(str(value))} digits") from None
+    if not np.isfinite(value):
+        raise InputError(f"{name}: expected a finite number, got {value!r}")
+    return value
+
+
 def as_matrix(values, name: str, shape: tuple[int, ...]) -> np.ndarray:
-    """Return ``values`` as a finite float array of exactly ``shape``."""
+    """Return ``values`` as a finite float array of exactly ``shape`` (numbers only: see :func:`check_numbers`)."""
+    check_numbers(values, name)
     try:
         arr = np.asarray(values, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InputError(f"{name}: cannot be read as a numeric array ({exc})") from None
     if arr.shape != tuple(shape):
         raise InputError(f"{name}: expected shape {tuple(shape)}, got {arr.shape}")

@@ -8,10 +8,11 @@ import scipy.optimize
 
 from ..errors import ConvergenceError, DegenerateConfigurationError, InputError
 from ..validation import (as_image_size, as_matrix, as_points, check_duplicates, check_not_coplanar,
-                          check_same_length)
+                          check_numbers, check_same_length)
 
 __all__ = ["check_image_size", "calibration_points", "reprojection_rms", "require_fields", "number_field",
-           "string_field", "image_size_field", "check_stored_M", "as_pixel_size", "least_squares"]
+           "string_field", "image_size_field", "check_stored_M", "as_pixel_size", "least_squares", "require_numbers",
+           "MAX_FIELD"]
 
 
 def check_image_size(image_size) -> tuple[int, int]:
@@ -67,6 +68,17 @@ def require_fields(d, keys: tuple[str, ...], name: str, what: str) -> None:
         raise InputError(f"{', '.join(missing)}: missing field(s) of {what}")
 
 
+#: Largest magnitude :func:`number_field` accepts: far beyond any focal length (px or mm), pixel pitch or
+#: lens coefficient, and small enough that the projection of a point in any world unit cannot overflow.
+MAX_FIELD = 1e100
+
+
+def require_numbers(d: dict, keys: tuple[str, ...]) -> None:
+    """Refuse a boolean or a string among the numbers of the fields ``keys`` (NumPy would read them)."""
+    for key in keys:
+        check_numbers(d[key], key)
+
+
 def number_field(d: dict, key: str, *, required: bool = True) -> float:
     """``d[key]`` as a float; an optional field that is absent or ``None`` (JSON's NaN) gives NaN.
 
@@ -88,14 +100,20 @@ def number_field(d: dict, key: str, *, required: bool = True) -> float:
     if value is None and not required:
         return float("nan")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{key}: expected a number, got {value!r}")
-    return float(value)
+        raise InputError(f"{key}: expected a number, got {value!r:.40}")
+    try:
+        value = float(value)
+    except OverflowError:
+        value = float("inf")
+    if not np.isfinite(value) or abs(value) > MAX_FIELD:
+        raise InputError(f"{key}: expected a finite number of magnitude below {MAX_FIELD:g}, got {value!r}")
+    return value
 
 
 def string_field(d: dict, key: str, choices: tuple[str, ...], default: str) -> str:
     """``d[key]`` (``default`` if absent), which must be one of ``choices``."""
     value = d.get(key, default)
-    if value not in choices:
+    if not isinstance(value, str) or value not in choices:
         raise InputError(f"{key}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
     return value
 

@@ -20,7 +20,7 @@ from ..errors import ConvergenceError, InputError
 from ..linear import decompose_projection, fit_dlt, skew_angle_deg
 from ..validation import as_matrix, as_points, as_rotation
 from .common import (calibration_points, check_image_size, check_stored_M, image_size_field, least_squares,
-                     number_field, reprojection_rms, require_fields, string_field)
+                     number_field, reprojection_rms, require_fields, require_numbers, string_field)
 
 __all__ = ["OpenCVCamera", "fit_opencv_camera", "opencv_guesses", "calibrate_camera_call", "OPENCV_MODELS",
            "OPENCV_STARTS", "CV_CRITERIA_CALIB"]
@@ -197,6 +197,7 @@ class OpenCVCamera:
             inconsistent (``R`` not a rotation, ``M`` not the camera's).
         """
         require_fields(d, ("model", "K", "distortion", "R", "t"), "d", "the output of OpenCVCamera.to_dict")
+        require_numbers(d, ("K", "R", "t"))
         models = tuple(f"opencv_{m}" for m in OPENCV_MODELS)
         model = string_field(d, "model", models, "")[len("opencv_"):]
         lens, names = d["distortion"], _OPENCV_SPECS[model].coefficients

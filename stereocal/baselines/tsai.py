@@ -31,7 +31,8 @@ from ..camera import projection_matrix
 from ..errors import ConvergenceError, DegenerateConfigurationError, IllConditionedError, InputError
 from ..validation import as_matrix, as_points, as_rotation
 from .common import (as_pixel_size, calibration_points, check_image_size, check_stored_M, image_size_field,
-                     least_squares, number_field, reprojection_rms, require_fields, string_field)
+                     least_squares, number_field, reprojection_rms, require_fields, require_numbers,
+                     string_field)
 
 __all__ = ["TsaiCamera", "fit_tsai_camera", "TSAI_REFINEMENTS", "MIN_TSAI_POINTS"]
 
@@ -218,6 +219,7 @@ class TsaiCamera:
         """
         require_fields(d, ("model", "f", "kappa1", "sx", "R", "T", "center", "pixel_size"), "d",
                         "the output of TsaiCamera.to_dict")
+        require_numbers(d, ("R", "T", "center", "pixel_size"))
         if d["model"] != "tsai":
             raise InputError(f"model: expected 'tsai', got {d['model']!r}")
         camera = cls(f=number_field(d, "f"), kappa1=number_field(d, "kappa1"), sx=number_field(d, "sx"),

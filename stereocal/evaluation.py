@@ -215,12 +215,18 @@ class HeldOut:
         How the draws were made (a :class:`Scheme`), or ``"test set"``.
     failed : tuple of str
         One message per fold that could not be fitted.
+    mahalanobis : ndarray (R, N), optional
+        Each error's squared Mahalanobis distance, if propagated.
+    uncertainty_failed : tuple of str
+        One message per fold fitted whose uncertainty could not be propagated (too few points to
+        estimate the pixel noise from its residuals): its errors count, its coverage does not.
     """
 
     draws: np.ndarray
     scheme: object
     failed: tuple = ()
-    mahalanobis: np.ndarray | None = None  # (R, N): each error's squared Mahalanobis distance, if propagated
+    mahalanobis: np.ndarray | None = None
+    uncertainty_failed: tuple = ()
 
     @property
     def name(self) -> str:
@@ -300,7 +306,7 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats:
     scheme = scheme or evaluation_scheme(n, folds=folds, repeats=repeats, seed=seed)
     draws = np.full((scheme.repeats, n, residual_dimension(points)), np.nan)
     d2 = np.full((scheme.repeats, n), np.nan) if covariance is not None else None
-    failed = []
+    failed, no_uncertainty = [], []
     with warnings.catch_warnings():
         if quiet:
             warnings.simplefilter("ignore")
@@ -309,14 +315,19 @@ def held_out_errors(fit: Callable, points, *, folds: int | None = None, repeats:
             try:
                 model = fit(points.subset(train))
                 draws[r, held] = point_errors(model, points.subset(held))
-                if covariance is not None:
-                    cov = covariance(model, points.subset(train), points.subset(held))
-                    d2[r, held] = mahalanobis_squared(draws[r, held], cov)
             except FIT_FAILURES as exc:
+                draws[r, held] = np.nan
                 failed.append(f"calibrating on {len(train)} of the {n} points: {exc}")
+            else:
+                if covariance is not None:
+                    try:
+                        cov = covariance(model, points.subset(train), points.subset(held))
+                        d2[r, held] = mahalanobis_squared(draws[r, held], cov)
+                    except FIT_FAILURES as exc:
+                        no_uncertainty.append(f"calibrating on {len(train)} of the {n} points: {exc}")
             if progress is not None:
                 progress()
-    return HeldOut(draws, scheme, tuple(failed), d2)
+    return HeldOut(draws, scheme, tuple(failed), d2, tuple(no_uncertainty))
 
 
 def errors_on_test_set(model, test) -> HeldOut:

@@ -136,6 +136,8 @@ def _errors_entry(result, points, key: str) -> dict:
     entry = {key: stats, "per_point": [None if not np.isfinite(x) else float(x) for x in d]}
     if result.failed:
         entry[key]["failures"] = list(result.failed)
+    if result.uncertainty_failed:
+        entry[key]["uncertainty_failures"] = list(result.uncertainty_failed)
     stats["without_error"] = int(np.isnan(d).sum())
     if stats["n"] >= 5:
         threshold = outlier_threshold(d)
@@ -157,8 +159,8 @@ def _uncertainty_entry(model, points, sigma) -> dict | None:
     and the pixel noise it assumes (estimated from the residuals unless given)."""
     try:
         uncs = rig_uncertainties(model, points, sigma)
-    except (StereocalError, np.linalg.LinAlgError):
-        return None
+    except (StereocalError, np.linalg.LinAlgError) as exc:
+        return {"unavailable": str(exc)}
     return {"source": "given (--pixel-sigma)" if sigma is not None else
             "estimated from the calibration residuals, degrees of freedom counted (includes any misfit of the model)",
             "cameras": [u.to_dict() for u in uncs]}
@@ -183,8 +185,8 @@ def _method_entry(name, points, *, sizes, scheme, test, options, diagnostics, pr
                 cov = point_covariances(model, rig_uncertainties(model, points, sigma), test.pixels)[1]
                 result = type(result)(result.draws, result.scheme, result.failed,
                                       mahalanobis_squared(result.draws[0], cov)[None])
-            except (StereocalError, np.linalg.LinAlgError):
-                pass
+            except (StereocalError, np.linalg.LinAlgError) as exc:
+                result = type(result)(result.draws, result.scheme, result.failed, None, (str(exc),))
         entry = _errors_entry(result, test, "test")
         if entry["test"]["n"] == 0:
             return {"error": "no test point could be evaluated (none is seen by two cameras, or the model cannot "
@@ -208,7 +210,9 @@ def _method_entry(name, points, *, sizes, scheme, test, options, diagnostics, pr
     entry["calibration"] = model.to_dict()
     if supports(model):
         uncertainty = _uncertainty_entry(model, points, sigma)
-        if uncertainty is not None:
+        if "unavailable" in uncertainty and points.n_cameras >= 2:
+            entry["uncertainty_unavailable"] = uncertainty["unavailable"]
+        elif "unavailable" not in uncertainty:
             entry["calibration"]["uncertainty"] = uncertainty
             entry["pixel_sigma"] = {n or "1": u["sigma"] for n, u in zip(points.names, uncertainty["cameras"])}
     return entry
@@ -345,8 +349,16 @@ def format_report(result: dict) -> list[str]:
         if "coverage95" in s:
             sig = ", ".join(f"{k} {v:.3g}" for k, v in e.get("pixel_sigma", {}).items())
             tail.append(f"{name}: the propagated 95 % ellipsoids hold {100 * s['coverage95']:.1f} % of the "
-                        f"{'test' if 'test' in e else 'held-out'} points (pixel noise {sig} px"
-                        f"{'' if result.get('pixel_sigma_given') else ', from the residuals'})")
+                        f"{'test' if 'test' in e else 'held-out'} points ("
+                        + (f"pixel noise {sig} px{'' if result.get('pixel_sigma_given') else ', from the residuals'}"
+                           if sig else "pixel noise of the folds; the whole set gives no noise estimate") + ")")
+        if s.get("uncertainty_failures"):
+            tail.append(f"{name}: no propagated uncertainty in {len(s['uncertainty_failures'])} of {s['folds']} "
+                        f"folds (their errors count, their coverage does not); first: {s['uncertainty_failures'][0]}"
+                        "; --pixel-sigma gives the noise instead")
+        elif e.get("uncertainty_unavailable"):
+            tail.append(f"{name}: no propagated uncertainty ({e['uncertainty_unavailable']}); --pixel-sigma gives the "
+                        "noise instead")
         if s.get("failed_folds"):
             tail.append(f"{name}: {s['failed_folds']} of {s['folds']} folds could not be fitted (statistics over "
                         f"the rest); first: {s['failures'][0]}")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import signal
 import sys
 import warnings
 
@@ -148,7 +149,7 @@ def _progress_bar(total: int, quiet: bool):
 
 def _calibrate(args) -> int:
     if args.json:  # before any work: an unwritable output, or one that would replace an input
-        check_output_path(args.json, inputs=[args.points] + ([args.test] if args.test else []), option="--json")
+        _check_output(args.json, [args.points] + ([args.test] if args.test else []), "--json")
     points = read_points_csv(args.points)
     names = _method_names(args.methods)
     sizes = _image_sizes(args.image_size, points.n_cameras)
@@ -160,6 +161,9 @@ def _calibrate(args) -> int:
                                  "or the other")
         test = read_points_csv(args.test)
         check_pixels_inside(test, sizes, args.test)
+    if args.orders is not None and "paper" not in names:
+        raise StereocalError(f"--orders: only the paper's method has fixed orders, and --methods {args.methods} does "
+                             "not include paper (the improved variant chooses its own)")
     if args.orders is not None and len(args.orders) != 2 * points.n_cameras:
         raise StereocalError(f"--orders: expected one P Q pair per camera ({2 * points.n_cameras} numbers), "
                              f"got {len(args.orders)}")
@@ -213,7 +217,7 @@ def _renamed(others: dict, added: list[str]) -> tuple[dict, list[str]]:
 
 
 def _reconstruct(args) -> int:
-    check_output_path(args.out, inputs=[args.calibration, args.observations], option="--out")
+    _check_output(args.out, [args.calibration, args.observations], "--out")
     saved = read_calibration(read_json(args.calibration), args.calibration)
     model = saved.model(args.method)  # a missing or failed method before the observations are read
     pixels, others = read_observations_csv(args.observations, list(saved.names))
@@ -248,9 +252,39 @@ def _reconstruct(args) -> int:
     return 0
 
 
+class _Terminated(BaseException):
+    """SIGTERM or SIGHUP, raised where the program is, so that a temporary output is removed as for Ctrl-C."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated(signal.Signals(signum).name, signum)
+
+
+@contextlib.contextmanager
+def _terminating_signals():
+    """SIGTERM and SIGHUP end the run as Ctrl-C does (the ``finally`` of every writer runs), the
+    previous handlers restored after it (the main thread only: elsewhere signals cannot be set)."""
+    names = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
+    try:
+        old = {s: signal.signal(s, _terminate) for s in names}
+    except ValueError:  # not the main thread
+        old = {}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; every failure ends with a one-line message on stderr, never a traceback
     (set ``STEREOCAL_DEBUG=1`` to see one for an internal error)."""
+    with _terminating_signals(), warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # an overflow on hostile numbers ends as NaN, said per row
+        return _main(argv)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -261,9 +295,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "bench":
             from .bench import run_benchmark
 
+            if args.json:  # before the work, as calibrate's
+                _check_output(args.json, [], "--json")
             return run_benchmark(args)
     except (_UsageError, StereocalError) as exc:
         return _fail(str(exc))
+    except _Terminated as exc:
+        return _fail(f"terminated by {exc.args[0]}; no output was written", code=128 + exc.args[1])
     except OSError as exc:
         return _fail(f"{getattr(exc, 'filename', None) or 'file'}: {exc.strerror or exc}")
     except (np.linalg.LinAlgError, cv2.error) as exc:  # a numerical failure on degenerate data
@@ -284,5 +322,18 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _fail(message: str, *, code: int = 2) -> int:
-    print(f"stereocal: error: {message.splitlines()[0] if message else 'failed'}", file=sys.stderr)
+    """One line on stderr: a line break inside the message (a file name holding one) is shown as ``\\n``."""
+    text = message.replace("\r", "\\r").replace("\n", "\\n") if message else "failed"
+    print(f"stereocal: error: {text}", file=sys.stderr)
     return code
+
+
+def _check_output(path: str, inputs: list, option: str) -> None:
+    """:func:`~stereocal.io.check_output_path`, and a path that names a folder (``DIR/``) or stdout
+    (``-``) refused: the output is written to a temporary file beside it that then replaces it."""
+    if path == "-":
+        raise StereocalError(f"{option}: '-' (stdout) is not supported; give a file name")
+    if path.endswith(("/", os.sep)):
+        raise StereocalError(f"{option}: {path} ends with '/', a folder; give a file name (e.g. {path}out"
+                             f"{'.json' if option == '--json' else '.csv'})")
+    check_output_path(path, inputs=inputs, option=option)

@@ -377,6 +377,8 @@ def read_bytes(path, limit: int, what: str = "file") -> bytes:
         while True:
             chunk = os.read(fd, min(2**20, limit + 1 - total))
             if not chunk:
+                if stat.S_ISFIFO(mode) and not chunks:
+                    raise DataFileError(f"{path}: a pipe that nothing was written to; not a {what}")
                 return b"".join(chunks)
             chunks.append(chunk)
             total += len(chunk)

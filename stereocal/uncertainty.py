@@ -412,6 +412,48 @@ def residual_sigma(camera, world, pixels, n_parameters: int) -> float:
     return float(np.sqrt((r**2).sum() / dof))
 
 
+def paper_residual_sigma(camera, world, pixels, J: np.ndarray | None = None) -> float:
+    """The pixel noise the paper's method's own residuals imply, its degrees of freedom counted through
+    its three steps: ``sqrt(|r|^2 / ||d r / d z||_F^2)``.
+
+    ``r = c(z) - project(M, X)`` are the calibration points' residuals in the corrected image (eq. 8's
+    fit) and ``d r / d z`` their first-order response to the pixels (through the correction's own
+    pixel, ``a``, ``b`` and ``M``: :func:`_paper_jacobian`). If the pixels carry independent noise
+    ``sigma`` and the model holds, ``E |r|^2 = sigma^2 ||d r / d z||_F^2`` to first order. For a
+    least-squares fit of ``p`` parameters to all the points that norm is ``2N - p`` (the count
+    :func:`residual_sigma` divides by); the paper's method is no such fit: step 1 fits ``M_initial``
+    to the central points only, and its error moves every point's residual, so the method leaves more
+    residual per unit of noise than ``2N - p`` says (on a lens-free rig with 0.3 px of noise
+    :func:`residual_sigma` gives about 0.49 px, this about 0.30). A misfit of the model still counts.
+    """
+    world = as_points(world, "world", 3)
+    pixels = as_points(pixels, "pixels", 2)
+    if J is None:
+        J, _ = _paper_jacobian(camera, world, pixels, "m34")
+    n = len(world)
+    na = len(camera.error_model.du.coef)
+    JM, Ja, Jb = J[:12], J[12:12 + na], J[12 + na:]
+    Pu, Pv = _projection_gradients(camera.M, world)
+    total, r2 = 0.0, 0.0
+    for axis, (poly, Jc, P) in enumerate(((camera.error_model.du, Ja, Pu), (camera.error_model.dv, Jb, Pv))):
+        D, Du, Dv = _axis_terms(poly, pixels)
+        # d r_axis / d z = local (the correction's own pixel: 1 + d delta / d u_axis) + D d coef / dz - P dM / dz
+        K = np.hstack([D, -P])
+        L = np.vstack([Jc, JM])
+        local = (Du @ poly.coef + (axis == 0), Dv @ poly.coef + (axis == 1))
+        KL_u = np.einsum("np,pn->n", K, L[:, :n])  # diagonal of K L in the u and v columns
+        KL_v = np.einsum("np,pn->n", K, L[:, n:])
+        total += (np.sum(local[0] ** 2 + local[1] ** 2) + np.sum((K.T @ K) * (L @ L.T))
+                  + 2.0 * np.sum(local[0] * KL_u + local[1] * KL_v))
+        r = pixels[:, axis] + D @ poly.coef - (np.column_stack([world, np.ones(n)]) @ camera.M[axis]) / \
+            (np.column_stack([world, np.ones(n)]) @ camera.M[2])
+        r2 += float(np.sum(r ** 2))
+    if not total > 0:
+        raise InputError(f"pixels: {n} points leave the paper's method no residual degree of freedom: too few "
+                         "points to estimate the noise")
+    return float(np.sqrt(r2 / total))
+
+
 def n_parameters(camera) -> int:
     """Parameters a camera's fit estimated from its pixels (the degrees of freedom it used): 11 for a
     DLT, plus the polynomial coefficients of the paper's method."""

@@ -59,11 +59,32 @@ def _plan(paths: list[Path]) -> dict:
     return plan
 
 
+def coalesce_streams(nb) -> None:
+    """Join each cell's consecutive outputs of the same stream (stdout, stderr) into one, in place.
+
+    The kernel sends what a cell prints in batches, flushed every 0.2 s: prints separated by a longer
+    computation arrive as several outputs, and how many depends on the machine's speed. Joined, the
+    saved notebook is the same from run to run (nbval compares the joined text too).
+    """
+    for cell in nb.cells:
+        outputs = []
+        for out in cell.get("outputs", []):
+            prev = outputs[-1] if outputs else None
+            if (out.get("output_type") == "stream" and prev is not None and prev.get("output_type") == "stream"
+                    and prev.get("name") == out.get("name")):
+                prev["text"] = prev["text"] + out["text"]
+            else:
+                outputs.append(out)
+        if "outputs" in cell:
+            cell["outputs"] = outputs
+
+
 def _execute(path: Path, nb, out_dir: Path | None) -> float:
     start = time.perf_counter()
     client = NotebookClient(nb, timeout=600, kernel_name="python3", record_timing=False,
                             resources={"metadata": {"path": str(path.parent)}})
     client.execute()
+    coalesce_streams(nb)
     nbformat.write(nb, out_dir / path.name if out_dir else path)
     return time.perf_counter() - start
 

@@ -29,12 +29,12 @@ from .linear import (DLT_FORMULATIONS, MIN_DLT_POINTS, check_origin_depth, dlt_c
                      fit_dlt, hartley_transforms, inverse_conditions, normalize_projection, refit_dlt)
 from .polynomial import (BASES, MAX_CONDITION, MAX_ORDER, SCALINGS, AxisPolynomial, ErrorModel, Scaling,
                          check_order, design_from_exponents, fit_axis_polynomials, graded_exponents)
-from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
+from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_hull, check_image_spread,
                          check_not_coplanar, check_same_length)
 
 __all__ = ["PaperOptions", "PaperCamera", "central_points", "effective_n_central", "OrderFamily", "fit_order_family",
            "fit_paper_camera", "check_calibration_points", "central_outlier", "MIN_CENTRAL_CONDITIONING",
-           "MIN_CENTRAL_RIG_CONDITIONING", "CENTRAL_OUTLIER_FACTOR", "check_hull"]
+           "MIN_CENTRAL_RIG_CONDITIONING", "CENTRAL_OUTLIER_FACTOR"]
 
 #: Smallest inverse condition of the normalised DLT on the central points used for
 #: the initial linear fit; see :func:`central_points`.
@@ -216,30 +216,6 @@ class PaperCamera:
             raise InputError(f"paper camera: {exc}") from None
         except (KeyError, TypeError, ValueError, OverflowError, AttributeError) as exc:
             raise InputError(f"paper camera: missing or malformed field ({exc.__class__.__name__}: {exc})") from None
-
-
-def check_hull(hull: np.ndarray) -> np.ndarray:
-    """``hull`` if it is a convex polygon traversed once counter-clockwise (:func:`_convex_hull`), else
-    :class:`InputError`: :meth:`PaperCamera.outside` trusts it (a clockwise, self-intersecting or flat
-    polygon would call every pixel inside, or outside). Each turn must be to the left (up to the
-    round-off of the 12 digits a calibration is saved with), the turns must add up to one revolution,
-    and the area must be positive."""
-    edges = np.roll(hull, -1, axis=0) - hull
-    lengths = np.hypot(edges[:, 0], edges[:, 1])
-    scale = float(np.abs(hull).max()) or 1.0
-    if not (lengths > 1e-9 * scale).all():
-        raise InputError("hull: two consecutive vertices coincide: a degenerate polygon")
-    nxt = np.roll(edges, -1, axis=0)
-    cross = edges[:, 0] * nxt[:, 1] - edges[:, 1] * nxt[:, 0]
-    area = 0.5 * float(np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1]))
-    turns = np.arctan2(cross, (edges * nxt).sum(axis=1))
-    if not area > 1e-12 * scale**2:
-        raise InputError("hull: the polygon is clockwise or has no area; expected the counter-clockwise vertices "
-                         "of the calibrated region's convex hull")
-    if (cross < -1e-9 * scale * lengths * np.roll(lengths, -1)).any() or abs(turns.sum() - 2 * np.pi) > 1e-6:
-        raise InputError("hull: the polygon is not convex (it turns right, or crosses itself); expected the "
-                         "counter-clockwise vertices of the calibrated region's convex hull")
-    return hull
 
 
 def _inside_convex(hull: np.ndarray, pixels: np.ndarray) -> np.ndarray:

@@ -57,7 +57,8 @@ from .validation import MAX_IMAGE_SIDE, as_points, check_numbers
 MAX_PIXEL_SIGMA = float(MAX_IMAGE_SIDE)
 
 __all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "point_covariances", "mahalanobis_squared",
-           "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95", "MAX_PIXEL_SIGMA"]
+           "residual_sigma", "paper_residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95",
+           "MAX_PIXEL_SIGMA"]
 
 
 
@@ -412,46 +413,49 @@ def residual_sigma(camera, world, pixels, n_parameters: int) -> float:
     return float(np.sqrt((r**2).sum() / dof))
 
 
-def paper_residual_sigma(camera, world, pixels, J: np.ndarray | None = None) -> float:
-    """The pixel noise the paper's method's own residuals imply, its degrees of freedom counted through
-    its three steps: ``sqrt(|r|^2 / ||d r / d z||_F^2)``.
+def paper_residual_sigma(camera, world, pixels) -> float:
+    """The pixel noise the paper's method's own residuals imply, free of its first step's error:
+    ``sqrt(|Q r|^2 / (2N - rank K))``.
 
     ``r = c(z) - project(M, X)`` are the calibration points' residuals in the corrected image (eq. 8's
-    fit) and ``d r / d z`` their first-order response to the pixels (through the correction's own
-    pixel, ``a``, ``b`` and ``M``: :func:`_paper_jacobian`). If the pixels carry independent noise
-    ``sigma`` and the model holds, ``E |r|^2 = sigma^2 ||d r / d z||_F^2`` to first order. For a
-    least-squares fit of ``p`` parameters to all the points that norm is ``2N - p`` (the count
-    :func:`residual_sigma` divides by); the paper's method is no such fit: step 1 fits ``M_initial``
-    to the central points only, and its error moves every point's residual, so the method leaves more
-    residual per unit of noise than ``2N - p`` says (on a lens-free rig with 0.3 px of noise
-    :func:`residual_sigma` gives about 0.49 px, this about 0.30). A misfit of the model still counts.
+    fit, ``c`` the correction of eq. 7) and ``K = [D, -dP/dM]`` the directions in which the model's
+    parameters ``(a, b, M)`` move them (the polynomials' design matrices and the projection's gradient);
+    ``Q`` projects onto what no change of the parameters can produce. To first order every effect of
+    the noise on the fitted parameters moves ``r`` inside the span of ``K`` (``dr = dz + K dphi``, the
+    correction's own slope ``1 + d delta / d u`` taken as 1), so ``Q r`` is the noise alone, with
+    ``2N - rank K`` degrees of freedom, as for one least-squares fit of all the parameters.
+
+    :func:`residual_sigma` divides ``|r|^2`` by ``2N - p`` as if the method were such a fit; it is not:
+    step 1 fits ``M_initial`` to the 21 central points only, and its error stays in every residual
+    (a lens-free rig's 0.3 px of noise came out as 0.47 px on average, the propagated 95 % ellipsoids
+    holding 99.6 % of the points). A misfit of the model outside the span of ``K`` (a lens the
+    polynomial cannot follow) still counts.
     """
     world = as_points(world, "world", 3)
     pixels = as_points(pixels, "pixels", 2)
-    if J is None:
-        J, _ = _paper_jacobian(camera, world, pixels, "m34")
+    predicted = camera.project(world)  # K at the model's pixels: at the observed ones, D would hold the noise
+    keep = np.isfinite(predicted).all(axis=1)
+    world, pixels, predicted = world[keep], pixels[keep], predicted[keep]
     n = len(world)
-    na = len(camera.error_model.du.coef)
-    JM, Ja, Jb = J[:12], J[12:12 + na], J[12 + na:]
+    Xh = np.column_stack([world, np.ones(n)])
     Pu, Pv = _projection_gradients(camera.M, world)
-    total, r2 = 0.0, 0.0
-    for axis, (poly, Jc, P) in enumerate(((camera.error_model.du, Ja, Pu), (camera.error_model.dv, Jb, Pv))):
-        D, Du, Dv = _axis_terms(poly, pixels)
-        # d r_axis / d z = local (the correction's own pixel: 1 + d delta / d u_axis) + D d coef / dz - P dM / dz
-        K = np.hstack([D, -P])
-        L = np.vstack([Jc, JM])
-        local = (Du @ poly.coef + (axis == 0), Dv @ poly.coef + (axis == 1))
-        KL_u = np.einsum("np,pn->n", K, L[:, :n])  # diagonal of K L in the u and v columns
-        KL_v = np.einsum("np,pn->n", K, L[:, n:])
-        total += (np.sum(local[0] ** 2 + local[1] ** 2) + np.sum((K.T @ K) * (L @ L.T))
-                  + 2.0 * np.sum(local[0] * KL_u + local[1] * KL_v))
-        r = pixels[:, axis] + D @ poly.coef - (np.column_stack([world, np.ones(n)]) @ camera.M[axis]) / \
-            (np.column_stack([world, np.ones(n)]) @ camera.M[2])
-        r2 += float(np.sum(r ** 2))
-    if not total > 0:
+    polys = (camera.error_model.du, camera.error_model.dv)
+    Du, Dv = (_axis_terms(poly, predicted)[0] for poly in polys)
+    K = np.zeros((2 * n, Du.shape[1] + Dv.shape[1] + 12))
+    K[:n, :Du.shape[1]], K[n:, Du.shape[1]:-12] = Du, Dv
+    K[:n, -12:], K[n:, -12:] = -Pu, -Pv
+    w = Xh @ camera.M[2]
+    r = np.concatenate([pixels[:, axis] + D @ poly.coef - (Xh @ camera.M[axis]) / w
+                        for axis, (poly, D) in enumerate(zip(polys, (_axis_terms(p, pixels)[0] for p in polys)))])
+    norms = np.linalg.norm(K, axis=0)
+    U, s, _ = np.linalg.svd(K[:, norms > 0] / norms[norms > 0], full_matrices=False)
+    rank = int((s > s[0] * 1e-10).sum()) if len(s) else 0
+    dof = 2 * n - rank
+    if dof < 1 or not np.isfinite(r).all():
         raise InputError(f"pixels: {n} points leave the paper's method no residual degree of freedom: too few "
                          "points to estimate the noise")
-    return float(np.sqrt(r2 / total))
+    Qr = r - U[:, :rank] @ (U[:, :rank].T @ r)
+    return float(np.sqrt(Qr @ Qr / dof))
 
 
 def n_parameters(camera) -> int:
@@ -475,12 +479,20 @@ def supports(model) -> bool:
 
 def rig_uncertainties(model, points, sigma=None) -> list[CameraUncertainty]:
     """One :class:`CameraUncertainty` per camera of a rig calibrated on ``points`` (each camera on the
-    points it sees). ``sigma``: the pixel noise, one value or one per camera; by default each camera's
-    :func:`residual_sigma` (which includes the model's misfit, not only noise)."""
+    points it sees). ``sigma``: the pixel noise, one value or one per camera; by default estimated from
+    each camera's residuals (which includes the model's misfit, not only noise): :func:`residual_sigma`
+    for the linear model, :func:`paper_residual_sigma` for the paper's method (and the improved variant),
+    whose degrees of freedom ``2N - p`` do not count (it overestimated a lens-free rig's 0.3 px as 0.47)."""
+    from .correction import PaperCamera
+
     sigmas = [None] * len(model.cameras) if sigma is None else list(np.broadcast_to(sigma, len(model.cameras)))
     out = []
     for c, cam in enumerate(model.cameras):
         world, uv = points.view(c)
-        s = residual_sigma(cam, world, uv, n_parameters(cam)) if sigmas[c] is None else float(sigmas[c])
+        if sigmas[c] is None and isinstance(cam, PaperCamera):
+            residual_sigma(cam, world, uv, n_parameters(cam))  # refuses a set with no degree of freedom left
+            s = paper_residual_sigma(cam, world, uv)
+        else:
+            s = residual_sigma(cam, world, uv, n_parameters(cam)) if sigmas[c] is None else float(sigmas[c])
         out.append(camera_uncertainty(cam, world, uv, s))
     return out

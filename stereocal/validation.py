@@ -9,7 +9,7 @@ from .numeric import median_last_axis, singular_values
 
 __all__ = ["as_points", "as_matrix", "as_rotation", "as_image_size", "as_image_sizes", "check_same_length",
            "check_duplicates", "check_not_coplanar", "check_image_spread", "DuplicatePointsError",
-           "MAX_IMAGE_SIDE", "check_numbers", "number"]
+           "MAX_IMAGE_SIDE", "check_numbers", "number", "check_hull"]
 
 
 def as_points(values, name: str, dim: int, *, min_count: int = 1) -> np.ndarray:
@@ -215,3 +215,27 @@ def check_image_spread(image: np.ndarray, name: str, *, rel_tol: float = 1e-9) -
     if identical or s[-1] / s[0] < rel_tol:
         what = "all identical" if identical else "collinear"
         raise DegenerateConfigurationError(f"{name}: the pixels are {what}; the points must spread over the image")
+
+
+def check_hull(hull: np.ndarray) -> np.ndarray:
+    """``hull`` if it is a convex polygon traversed once counter-clockwise (as the paper's method saves the calibrated region), else
+    :class:`InputError`: :meth:`~stereocal.correction.PaperCamera.outside` trusts it (a clockwise, self-intersecting or flat
+    polygon would call every pixel inside, or outside). Each turn must be to the left (up to the
+    round-off of the 12 digits a calibration is saved with), the turns must add up to one revolution,
+    and the area must be positive."""
+    edges = np.roll(hull, -1, axis=0) - hull
+    lengths = np.hypot(edges[:, 0], edges[:, 1])
+    scale = float(np.abs(hull).max()) or 1.0
+    if not (lengths > 1e-9 * scale).all():
+        raise InputError("hull: two consecutive vertices coincide: a degenerate polygon")
+    nxt = np.roll(edges, -1, axis=0)
+    cross = edges[:, 0] * nxt[:, 1] - edges[:, 1] * nxt[:, 0]
+    area = 0.5 * float(np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1]))
+    turns = np.arctan2(cross, (edges * nxt).sum(axis=1))
+    if not area > 1e-12 * scale**2:
+        raise InputError("hull: the polygon is clockwise or has no area; expected the counter-clockwise vertices "
+                         "of the calibrated region's convex hull")
+    if (cross < -1e-9 * scale * lengths * np.roll(lengths, -1)).any() or abs(turns.sum() - 2 * np.pi) > 1e-6:
+        raise InputError("hull: the polygon is not convex (it turns right, or crosses itself); expected the "
+                         "counter-clockwise vertices of the calibrated region's convex hull")
+    return hull

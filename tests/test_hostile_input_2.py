@@ -491,3 +491,51 @@ def test_a_set_too_small_for_the_noise_estimate_says_so(files, tmp_path, capsys)
     assert code == 0 and err == "", err  # today: the method fails in every fold
     assert "paper: no propagated uncertainty in 21 of 21 folds" in text and "too few points to estimate" in text
     assert "pixel noise  px" not in text
+
+
+def test_coalesce_streams_joins_split_prints():
+    import nbformat
+
+    sys.path.insert(0, str(ROOT / "tools"))
+    from run_notebooks import coalesce_streams
+
+    nb = nbformat.v4.new_notebook()
+    cell = nbformat.v4.new_code_cell("print(1); print(2)")
+    cell.outputs = [nbformat.v4.new_output("stream", name="stdout", text="a\n"),
+                    nbformat.v4.new_output("stream", name="stdout", text="b\n"),
+                    nbformat.v4.new_output("stream", name="stderr", text="w\n"),
+                    nbformat.v4.new_output("execute_result", data={"text/plain": "3"}, execution_count=1),
+                    nbformat.v4.new_output("stream", name="stdout", text="c\n")]
+    nb.cells.append(cell)
+    coalesce_streams(nb)
+    assert [(o.output_type, o.get("name"), o.get("text")) for o in nb.cells[0].outputs] == [
+        ("stream", "stdout", "a\nb\n"), ("stream", "stderr", "w\n"), ("execute_result", None, None),
+        ("stream", "stdout", "c\n")]
+
+
+# item 10: the paper's noise estimate on lens-free data
+
+def test_the_papers_noise_estimate_recovers_the_simulated_noise_on_a_lens_free_rig():
+    """The simulated noise (0.3 px) is the oracle. The 2N - p count of residual_sigma took the first step's
+    error for noise (about 0.47 px, ellipsoids holding 99.6 % of the points); paper_residual_sigma does not."""
+    import warnings
+    from dataclasses import replace
+
+    from stereocal.experiments import scenario_with
+    from stereocal.methods import fit_method
+    from stereocal.scene import Scenario, generate
+    from stereocal.uncertainty import n_parameters, paper_residual_sigma, residual_sigma, rig_uncertainties
+
+    new, old = [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for seed in range(4):
+            data = generate(replace(scenario_with(Scenario(n_test=0), "lens", 0.0), seed=seed))
+            model = fit_method("paper", data.calibration, image_size=data.scenario.image_size, orders=(4, 4, 4, 4))
+            for c, cam in enumerate(model.cameras):
+                view = data.calibration.view(c)
+                new.append(paper_residual_sigma(cam, *view))
+                old.append(residual_sigma(cam, *view, n_parameters(cam)))
+            assert [u.sigma for u in rig_uncertainties(model, data.calibration)] == new[-2:]
+    assert abs(np.mean(new) / 0.3 - 1) < 0.05 and np.std(new) / 0.3 < 0.1, new
+    assert np.mean(old) > 0.4, old  # what the command used before

@@ -33,7 +33,7 @@ from .central import (CENTRAL_OUTLIER_FACTOR, MAX_OUTLIER_CANDIDATES, MIN_CENTRA
                       MIN_CENTRAL_RIG_CONDITIONING, central_outlier, central_points, central_search,
                       effective_n_central)
 from .radial import estimate_centre, fit_radial_alignment
-from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_image_spread,
+from .validation import (as_image_size, as_matrix, as_points, check_duplicates, check_hull, check_image_spread,
                          check_not_coplanar, check_same_length)
 
 __all__ = ["PaperOptions", "PaperCamera", "central_points", "effective_n_central", "OrderFamily", "fit_order_family",
@@ -222,7 +222,7 @@ class PaperCamera:
             if hull is not None:
                 if not isinstance(hull, list) or not 3 <= len(hull) <= MAX_HULL_VERTICES:
                     raise InputError(f"hull: expected a list of 3 to {MAX_HULL_VERTICES} vertices")
-                hull = as_points(hull, "hull", 2, min_count=3)
+                hull = check_hull(as_points(hull, "hull", 2, min_count=3))
             central = d.get("central", [])
             if not isinstance(central, list) or len(central) > MAX_SAVED_CENTRAL:
                 raise InputError(f"central: expected a list of at most {MAX_SAVED_CENTRAL} point indices")

@@ -22,12 +22,12 @@ from .evaluation import (FIT_FAILURES, errors_on_test_set, evaluation_scheme, he
                          reprojection_residuals)
 from .linear import decompose_projection, fit_dlt, skew_angle_deg
 from .methods import ROTATION_METHODS, RigModel, method_fitter
-from .uncertainty import mahalanobis_squared, point_covariances, rig_uncertainties, supports
+from .uncertainty import MAX_PIXEL_SIGMA, mahalanobis_squared, point_covariances, rig_uncertainties, supports
 from .validation import DuplicatePointsError, as_image_sizes
 
 __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibration_report", "format_report",
            "origin_distance", "ORIGIN_DEPENDENT", "FAR_ORIGIN",
-           "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region"]
+           "linear_diagnostics", "check_pixels_inside", "outside_calibrated_region", "error_text"]
 
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
@@ -146,6 +146,8 @@ def _errors_entry(result, points, key: str) -> dict:
     entry = {key: stats, "per_point": [None if not np.isfinite(x) else float(x) for x in d]}
     if result.failed:
         entry[key]["failures"] = list(result.failed)
+    if result.uncertainty_failed:
+        entry[key]["uncertainty_failures"] = list(result.uncertainty_failed)
     stats["without_error"] = int(np.isnan(d).sum())
     if stats["n"] >= 5:
         threshold = outlier_threshold(d)
@@ -167,8 +169,8 @@ def _uncertainty_entry(model, points, sigma) -> dict | None:
     and the pixel noise it assumes (estimated from the residuals unless given)."""
     try:
         uncs = rig_uncertainties(model, points, sigma)
-    except (StereocalError, np.linalg.LinAlgError):
-        return None
+    except (StereocalError, np.linalg.LinAlgError) as exc:
+        return {"unavailable": str(exc)}
     return {"source": "given (--pixel-sigma)" if sigma is not None else
             "estimated from the calibration residuals, degrees of freedom counted (includes any misfit of the model)",
             "cameras": [u.to_dict() for u in uncs]}
@@ -193,8 +195,8 @@ def _method_entry(name, points, *, sizes, scheme, test, options, diagnostics, pr
                 cov = point_covariances(model, rig_uncertainties(model, points, sigma), test.pixels)[1]
                 result = type(result)(result.draws, result.scheme, result.failed,
                                       mahalanobis_squared(result.draws[0], cov)[None])
-            except (StereocalError, np.linalg.LinAlgError):
-                pass
+            except (StereocalError, np.linalg.LinAlgError) as exc:
+                result = type(result)(result.draws, result.scheme, result.failed, None, (str(exc),))
         entry = _errors_entry(result, test, "test")
         if entry["test"]["n"] == 0:
             return {"error": "no test point could be evaluated (none is seen by two cameras, or the model cannot "
@@ -218,7 +220,9 @@ def _method_entry(name, points, *, sizes, scheme, test, options, diagnostics, pr
     entry["calibration"] = model.to_dict()
     if supports(model):
         uncertainty = _uncertainty_entry(model, points, sigma)
-        if uncertainty is not None:
+        if "unavailable" in uncertainty and points.n_cameras >= 2:
+            entry["uncertainty_unavailable"] = uncertainty["unavailable"]
+        elif "unavailable" not in uncertainty:
             entry["calibration"]["uncertainty"] = uncertainty
             entry["pixel_sigma"] = {n or "1": u["sigma"] for n, u in zip(points.names, uncertainty["cameras"])}
     return entry
@@ -276,10 +280,10 @@ def calibration_report(points, *, image_size, methods=DEFAULT_METHODS, folds=Non
         raise InputError(f"--{exc}") from None
     if pixel_sigma is not None:
         values = np.atleast_1d(np.asarray(pixel_sigma, dtype=float))
-        if values.ndim != 1 or len(values) not in (1, points.n_cameras) or not (np.isfinite(values).all()
+        if values.ndim != 1 or len(values) not in (1, points.n_cameras) or not ((values <= MAX_PIXEL_SIGMA).all()
                                                                               and (values > 0).all()):
-            raise InputError(f"--pixel-sigma: expected one positive noise (px), or one per camera "
-                             f"({points.n_cameras}), got {pixel_sigma!r}")
+            raise InputError(f"--pixel-sigma: expected one positive noise up to {MAX_PIXEL_SIGMA:g} px, or one per "
+                             f"camera ({points.n_cameras}), got {pixel_sigma!r}")
         pixel_sigma = list(np.broadcast_to(values, points.n_cameras))
     diagnostics = linear_diagnostics(points)
     result = {"format": FORMAT, "input": str(source), "n_points": len(points), "n_cameras": points.n_cameras,
@@ -328,6 +332,17 @@ def origin_distance(world) -> float:
     return float(np.linalg.norm(world.mean(axis=0)) / np.linalg.norm(np.ptp(world, axis=0)))
 
 
+def error_text(value: float) -> str:
+    """An error as the report prints it, with at least 3 significant digits in any unit: 4 decimals from
+    0.01 to 10^6 (``0.3039``, the study's millimetres), else 4 significant digits (``2.012e-06`` for
+    the same errors in kilometres); at most 9 characters either way."""
+    if value is None or not np.isfinite(value):
+        return "nan"
+    if value == 0 or 0.01 <= abs(value) < 1e6:
+        return f"{value:.4f}"
+    return f"{value:.4g}"
+
+
 def format_report(result: dict) -> list[str]:
     """The report as lines of text: a header, one row per method, then flags and outliers."""
     unit = "px" if result["unit"] == "px" else "world units"
@@ -348,10 +363,10 @@ def format_report(result: dict) -> list[str]:
             continue
         s = e.get("held_out") or e["test"]
         rms = " ".join(f"{e['reprojection_rms_px'][n or '1']:>9.3f}" for n in names)
-        span = f" {s['rms_range'][0]:>10.4f}-{s['rms_range'][1]:<10.4f}" if ranges and "rms_range" in s else (
-            f" {'':>21}" if ranges else "")
-        lines.append(f"{name:<13} {s['mean']:>9.4f} {s['median']:>9.4f} {s['rms']:>9.4f}{span} {s['max']:>9.4f} "
-                     f"{s['n']:>5}  {rms}  {e['orders'] or ''}")
+        span = f" {error_text(s['rms_range'][0]):>10}-{error_text(s['rms_range'][1]):<10}" if ranges and \
+            "rms_range" in s else (f" {'':>21}" if ranges else "")
+        lines.append(f"{name:<13} {error_text(s['mean']):>9} {error_text(s['median']):>9} {error_text(s['rms']):>9}"
+                     f"{span} {error_text(s['max']):>9} {s['n']:>5}  {rms}  {e['orders'] or ''}")
         if s.get("without_error"):
             tail.append(f"{name}: {s['without_error']} point(s) have no error (seen by fewer than two cameras, in "
                         "folds that could not be fitted, or not projectable by the model)")
@@ -361,8 +376,16 @@ def format_report(result: dict) -> list[str]:
         if "coverage95" in s:
             sig = ", ".join(f"{k} {v:.3g}" for k, v in e.get("pixel_sigma", {}).items())
             tail.append(f"{name}: the propagated 95 % ellipsoids hold {100 * s['coverage95']:.1f} % of the "
-                        f"{'test' if 'test' in e else 'held-out'} points (pixel noise {sig} px"
-                        f"{'' if result.get('pixel_sigma_given') else ', from the residuals'})")
+                        f"{'test' if 'test' in e else 'held-out'} points ("
+                        + (f"pixel noise {sig} px{'' if result.get('pixel_sigma_given') else ', from the residuals'}"
+                           if sig else "pixel noise of the folds; the whole set gives no noise estimate") + ")")
+        if s.get("uncertainty_failures"):
+            tail.append(f"{name}: no propagated uncertainty in {len(s['uncertainty_failures'])} of {s['folds']} "
+                        f"folds (their errors count, their coverage does not); first: {s['uncertainty_failures'][0]}"
+                        "; --pixel-sigma gives the noise instead")
+        elif e.get("uncertainty_unavailable"):
+            tail.append(f"{name}: no propagated uncertainty ({e['uncertainty_unavailable']}); --pixel-sigma gives the "
+                        "noise instead")
         if s.get("failed_folds"):
             tail.append(f"{name}: {s['failed_folds']} of {s['folds']} folds could not be fitted (statistics over "
                         f"the rest); first: {s['failures'][0]}")

@@ -19,15 +19,15 @@ import numpy as np
 from .errors import InputError, StereocalError
 from .evaluation import reprojection_residuals
 from .linear import normalize_projection
+from .triangulation import point_depths
 from .methods import RigModel, camera_from_dict
+from .points import MAX_CAMERAS
 from .report import FORMAT
 from .validation import as_image_size, as_world_box
 
 __all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS", "COVARIANCE_COLUMNS",
            "covariance_columns"]
 
-#: Most cameras a saved calibration may have.
-MAX_CAMERAS = 64
 #: Cameras whose matrices agree to this (relative, up to scale) are the same camera.
 _SAME_CAMERA = 1e-9
 
@@ -68,6 +68,36 @@ def _names(obj: dict, source: str) -> tuple:
     if len(set(names)) != len(names):
         _fail(source, "cameras", f"the same camera name twice ({', '.join(names)})")
     return tuple(names)
+
+
+#: The fields of a saved camera or uncertainty that hold text; every other leaf is a number (or null).
+_TEXT_FIELDS = frozenset({"model", "basis", "refine", "start", "mirrored_axis", "source", "formulation", "first_step",
+                          "rule", "criterion", "scope", "dropped", "terms"})
+#: Largest magnitude of a saved number (:data:`~stereocal.baselines.common.MAX_FIELD`).
+_MAX_NUMBER = 1e100
+
+
+def _check_leaves(obj, where: str, source: str) -> None:
+    """Refuse, anywhere in a method's saved cameras and uncertainty, a boolean, a text outside the
+    :data:`_TEXT_FIELDS`, or a number beyond :data:`_MAX_NUMBER`, naming the field: NumPy would read
+    ``true`` as 1 and ``"1.5"`` as 1.5. (Infinite numbers, which ``1e400`` reads as, are refused by
+    each field's reader with its own bounds.)"""
+    stack = [(obj, where, None)]
+    while stack:
+        item, at, key = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((v, f"{at}.{k}", k) for k, v in item.items())
+        elif isinstance(item, list):
+            stack.extend((v, f"{at}[{i}]", key) for i, v in enumerate(item))
+        elif isinstance(item, str):
+            if key not in _TEXT_FIELDS:
+                _fail(source, at, f"expected a number, got the text {item[:40]!r}")
+        elif isinstance(item, bool):
+            _fail(source, at, f"expected a number, got {str(item).lower()}")
+        elif isinstance(item, int) and abs(item) > _MAX_NUMBER:
+            _fail(source, at, f"an integer of {len(str(abs(item)))} digits is beyond any calibration's numbers")
+        elif isinstance(item, float) and np.isfinite(item) and abs(item) > _MAX_NUMBER:
+            _fail(source, at, f"{item!r} is beyond any calibration's numbers (at most {_MAX_NUMBER:g})")
 
 
 def _rig(method: str, entry: dict, names: tuple, source: str) -> RigModel:
@@ -111,6 +141,9 @@ def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
         if "calibration" not in entry:
             failures[method] = str(entry.get("error", "no result"))[:500]
             continue
+        if isinstance(entry["calibration"], dict):
+            for part in ("cameras", "uncertainty"):
+                _check_leaves(entry["calibration"].get(part), f"methods.{method}.calibration.{part}", source)
         models[method] = _rig(method, entry, names, source)
         if entry["calibration"].get("uncertainty") is not None:
             uncertainties[method] = _uncertainties(method, entry["calibration"]["uncertainty"], models[method], source)
@@ -172,6 +205,22 @@ def covariance_columns(cov, n: int) -> dict:
     return out
 
 
+def _behind(names, cameras, X, seen) -> np.ndarray:
+    """Per row, why its triangulated point is no answer because it lies behind a camera that sees it
+    (depth <= 0, :func:`~stereocal.triangulation.point_depths`), or "": the algebraic solution of
+    eq. (9) exists for any rays, but no camera sees a point behind it."""
+    out = np.full(len(X), "", dtype=object)
+    which = [[] for _ in range(len(X))]
+    for name, cam, s in zip(names, cameras, seen):
+        for k in np.flatnonzero(s & (point_depths(cam.M, X) <= 0)):
+            which[k].append(name or "1")
+    for k, w in enumerate(which):
+        if w:
+            out[k] = (f"the rays meet behind camera(s) {', '.join(w)} (negative depth): the pixels do not belong "
+                      "to one point in front of the cameras")
+    return out
+
+
 def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> dict:
     """3-D points of observations with one method of a saved calibration, row by row.
 
@@ -191,6 +240,8 @@ def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> di
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         X = model.reconstruct(*pixels, degenerate="nan")
+        behind = _behind(saved.names, model.cameras, X, seen)
+        X[behind != ""] = np.nan
         residuals = {}
         for name, cam, uv, s in zip(saved.names, model.cameras, pixels, seen):
             r = np.full(n, np.nan)
@@ -206,6 +257,7 @@ def reconstruct_observations(saved: SavedCalibration, method: str, pixels) -> di
     why = np.full(n, "", dtype=object)
     why[~np.isfinite(X).all(axis=1)] = "the rays do not meet at one point (coincident rays, or a correction that "\
                                        "does not hold there)"
+    why[behind != ""] = behind[behind != ""]
     why[seen.sum(axis=0) < 2] = "seen by fewer than two cameras"
     covariance = None
     if (saved.uncertainties or {}).get(method) is not None:

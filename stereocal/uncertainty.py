@@ -51,10 +51,15 @@ from .numeric import CHI2_95, mahalanobis_squared
 from .polynomial import design_from_exponents, design_gradients
 from .radial import fit_radial_alignment, radial_jacobian
 from .triangulation import triangulate
-from .validation import as_points
+from .validation import MAX_IMAGE_SIDE, as_points, check_numbers
 
-__all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "world_frame", "in_frame", "first_step_jacobian", "point_covariances", "mahalanobis_squared",
-           "residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95"]
+#: Largest pixel noise (px) a calibration may assume: a noise beyond the largest image side means nothing,
+#: and its square must not overflow.
+MAX_PIXEL_SIGMA = float(MAX_IMAGE_SIDE)
+
+__all__ = ["dlt_jacobian", "CameraUncertainty", "camera_uncertainty", "world_frame", "in_frame",
+           "first_step_jacobian", "point_covariances", "mahalanobis_squared", "residual_sigma",
+           "paper_residual_sigma", "n_parameters", "supports", "rig_uncertainties", "CHI2_95", "MAX_PIXEL_SIGMA"]
 
 
 
@@ -198,17 +203,26 @@ class CameraUncertainty:
         if not isinstance(d, dict):
             raise InputError("uncertainty: expected an object")
         sigma = d.get("sigma")
-        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not (np.isfinite(sigma) and sigma >= 0):
-            raise InputError(f"uncertainty.sigma: expected a non-negative number, got {sigma!r}")
+        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0 <= sigma <= MAX_PIXEL_SIGMA:
+            raise InputError(f"uncertainty.sigma: expected a pixel noise from 0 to {MAX_PIXEL_SIGMA:g} px, "
+                             f"got {sigma!r:.40}")
+        sizes = d.get("n_polynomial", [0, 0])
+        if not (isinstance(sizes, list) and len(sizes) == 2 and all(isinstance(x, int) and not isinstance(x, bool)
+                                                                     and x >= 0 for x in sizes)
+                and 12 + sum(sizes) == n_parameters):
+            raise InputError(f"uncertainty.n_polynomial: expected two coefficient counts adding up to "
+                             f"{n_parameters - 12}, got {sizes!r:.40}")
         cov = d.get("covariance")
         if not isinstance(cov, list) or len(cov) != n_parameters:
             raise InputError(f"uncertainty.covariance: expected a {n_parameters} x {n_parameters} matrix")
+        check_numbers(cov, "uncertainty.covariance")
         cov = np.asarray(cov, dtype=float)
         if cov.shape != (n_parameters, n_parameters) or not np.isfinite(cov).all():
             raise InputError(f"uncertainty.covariance: expected a finite {n_parameters} x {n_parameters} matrix")
         sizes = d.get("n_polynomial", [0, 0])
         frame = d.get("frame", {"centre": [0.0, 0.0, 0.0], "scale": 1.0})
         try:
+            check_numbers(frame["centre"], "uncertainty.frame.centre")
             centre = np.asarray(frame["centre"], dtype=float)
             scale = frame["scale"]
             ok = (centre.shape == (3,) and np.isfinite(centre).all() and not isinstance(scale, bool)
@@ -217,6 +231,14 @@ class CameraUncertainty:
             ok = False
         if not ok:
             raise InputError("uncertainty.frame: expected {\"centre\": [cx, cy, cz], \"scale\": s > 0}, finite")
+        size = float(np.abs(cov).max())
+        if np.abs(cov - cov.T).max() > 1e-9 * size:
+            raise InputError("uncertainty.covariance: not symmetric, so not a covariance")
+        with np.errstate(all="ignore"):
+            eig = np.linalg.eigvalsh(cov) if size * n_parameters < 1e300 else np.array([-np.inf])
+        if not eig[0] >= -1e-9 * max(eig[-1], 0.0):  # round-off: -6e-18 relative in the study's files
+            raise InputError(f"uncertainty.covariance: not positive semi-definite (eigenvalue {eig[0]:.3g}), so "
+                             "not a covariance")
         return cls(0.5 * (cov + cov.T), float(sigma), tuple(int(x) for x in sizes), (centre, float(scale)))
 
 
@@ -469,6 +491,55 @@ def residual_sigma(camera, world, pixels, n_parameters: int) -> float:
     return float(np.sqrt((r**2).sum() / dof))
 
 
+def paper_residual_sigma(camera, world, pixels, *, frame=None) -> float:
+    """The pixel noise the paper's method's own residuals imply, free of its first step's error:
+    ``sqrt(|Q r|^2 / (2N - rank K))``.
+
+    ``r = c(z) - project(M, X)`` are the calibration points' residuals in the corrected image (eq. 8's
+    fit, ``c`` the correction of eq. 7) and ``K = [D, -dP/dM]`` the directions in which the model's
+    parameters ``(a, b, M)`` move them (the polynomials' design matrices and the projection's gradient);
+    ``Q`` projects onto what no change of the parameters can produce. To first order every effect of
+    the noise on the fitted parameters moves ``r`` inside the span of ``K`` (``dr = dz + K dphi``, the
+    correction's own slope ``1 + d delta / d u`` taken as 1), so ``Q r`` is the noise alone, with
+    ``2N - rank K`` degrees of freedom, as for one least-squares fit of all the parameters.
+
+    :func:`residual_sigma` divides ``|r|^2`` by ``2N - p`` as if the method were such a fit; it is not:
+    step 1 fits ``M_initial`` to the 21 central points only, and its error stays in every residual
+    (a lens-free rig's 0.3 px of noise came out as 0.47 px on average, the propagated 95 % ellipsoids
+    holding 99.6 % of the points). A misfit of the model outside the span of ``K`` (a lens the
+    polynomial cannot follow) still counts. ``frame`` ``(c, s)``: ``K``'s projection part is taken in the
+    world frame ``X' = (X - c) / s`` (the residuals are the same in any frame; their rank is not, where
+    the origin lies far from the points).
+    """
+    world = as_points(world, "world", 3)
+    pixels = as_points(pixels, "pixels", 2)
+    predicted = camera.project(world)  # K at the model's pixels: at the observed ones, D would hold the noise
+    keep = np.isfinite(predicted).all(axis=1)
+    world, pixels, predicted = world[keep], pixels[keep], predicted[keep]
+    n = len(world)
+    c, scale = (np.zeros(3), 1.0) if frame is None else frame
+    M, world = in_frame(camera.M, (np.asarray(c, dtype=float), float(scale))), (world - c) / scale
+    Xh = np.column_stack([world, np.ones(n)])
+    Pu, Pv = _projection_gradients(M, world)
+    polys = (camera.error_model.du, camera.error_model.dv)
+    Du, Dv = (_axis_terms(poly, predicted)[0] for poly in polys)
+    K = np.zeros((2 * n, Du.shape[1] + Dv.shape[1] + 12))
+    K[:n, :Du.shape[1]], K[n:, Du.shape[1]:-12] = Du, Dv
+    K[:n, -12:], K[n:, -12:] = -Pu, -Pv
+    w = Xh @ M[2]
+    r = np.concatenate([pixels[:, axis] + D @ poly.coef - (Xh @ M[axis]) / w
+                        for axis, (poly, D) in enumerate(zip(polys, (_axis_terms(p, pixels)[0] for p in polys)))])
+    norms = np.linalg.norm(K, axis=0)
+    U, s, _ = np.linalg.svd(K[:, norms > 0] / norms[norms > 0], full_matrices=False)
+    rank = int((s > s[0] * 1e-10).sum()) if len(s) else 0
+    dof = 2 * n - rank
+    if dof < 1 or not np.isfinite(r).all():
+        raise InputError(f"pixels: {n} points leave the paper's method no residual degree of freedom: too few "
+                         "points to estimate the noise")
+    Qr = r - U[:, :rank] @ (U[:, :rank].T @ r)
+    return float(np.sqrt(Qr @ Qr / dof))
+
+
 def n_parameters(camera) -> int:
     """Parameters a camera's fit estimated from its pixels (the degrees of freedom it used): 11 for a
     DLT, plus the polynomial coefficients of the paper's method."""
@@ -490,19 +561,28 @@ def supports(model) -> bool:
 
 def rig_uncertainties(model, points, sigma=None) -> list[CameraUncertainty]:
     """One :class:`CameraUncertainty` per camera of a rig calibrated on ``points`` (each camera on the
-    points it sees). ``sigma``: the pixel noise, one value or one per camera; by default each camera's
-    :func:`residual_sigma` (which includes the model's misfit, not only noise).
+    points it sees). ``sigma``: the pixel noise, one value or one per camera; by default estimated from
+    each camera's residuals (which includes the model's misfit, not only noise): :func:`residual_sigma`
+    for the linear model, :func:`paper_residual_sigma` for the paper's method (the improved variant and
+    the radial first step too), whose degrees of freedom ``2N - p`` do not count (it overestimated a
+    lens-free rig's 0.3 px as 0.47).
 
     Where every camera's DLT is normalised (the linear model, the radial first step) the covariances are
     propagated in the frame of the calibration points (:func:`world_frame`), so that the points' sigmas do
     not depend on where the world origin lies; the paper's m34 DLT depends on it by definition, and its
     rig is propagated in the caller's frame."""
+    from .correction import PaperCamera
+
     sigmas = [None] * len(model.cameras) if sigma is None else list(np.broadcast_to(sigma, len(model.cameras)))
     frame = world_frame(points.world) if all(_formulation(c) == "normalized" for c in model.cameras) else None
     out = []
     for c, cam in enumerate(model.cameras):
         world, uv = points.view(c)
-        s = residual_sigma(cam, world, uv, n_parameters(cam)) if sigmas[c] is None else float(sigmas[c])
+        if sigmas[c] is None and isinstance(cam, PaperCamera):
+            residual_sigma(cam, world, uv, n_parameters(cam))  # refuses a set with no degree of freedom left
+            s = paper_residual_sigma(cam, world, uv, frame=frame)
+        else:
+            s = residual_sigma(cam, world, uv, n_parameters(cam)) if sigmas[c] is None else float(sigmas[c])
         out.append(camera_uncertainty(cam, world, uv, s, frame=frame))
     return out
 

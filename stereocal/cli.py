@@ -18,6 +18,7 @@ import numpy as np
 
 from .errors import DataFileError, StereocalError
 from .evaluation import evaluation_scheme
+from .openptv import OPTV_REQUIREMENT, require_optv
 from .polynomial import MAX_ORDER, check_order
 from .io import (check_output_path, read_json, read_observations_csv, read_points_csv, write_columns_csv,
                  write_json)
@@ -118,6 +119,12 @@ def _method_names(text: str) -> list[str]:
     if unknown or not names:
         raise StereocalError(f"--methods: unknown method(s) {', '.join(unknown) or '(none)'}; choose from "
                              f"{', '.join(DEFAULT_METHODS + OPTIONAL_METHODS)}")
+    if "openptv" in names:
+        try:
+            require_optv()
+        except StereocalError:
+            raise StereocalError(f"--methods openptv: needs OpenPTV's library (optv), which is not installed: "
+                                 f"pip install {OPTV_REQUIREMENT}") from None
     return list(dict.fromkeys(names))
 
 

@@ -6,7 +6,9 @@ A *camera model* is anything with a 3x4 projection matrix ``M`` and a method
 method, lens undistortion for Tsai, OpenCV and the true cameras), plus
 ``to_dict()`` for JSON; models with a forward lens model also have
 ``project(world)``. A :class:`RigModel` holds one per camera and reconstructs
-3-D points by correcting every image and triangulating (eq. 9).
+3-D points by correcting every image and triangulating (eq. 9), unless every
+camera's class brings its own rig reconstruction (``reconstruct_rig``: OpenPTV's
+``point_positions`` for :class:`~stereocal.openptv.OpenPTVCamera`).
 
 Methods are fitted by name with :func:`fit_method`:
 
@@ -19,11 +21,12 @@ Methods are fitted by name with :func:`fit_method`:
 ``opencv``         ``cv2.calibrateCamera``, full Brown-Conrady model
 ``opencv_k1``      ``cv2.calibrateCamera`` with k1 only (a Tsai-like reference)
 ``opencv_tilted``  ``cv2.calibrateCamera`` with the tilted-sensor model
+``openptv``        OpenPTV's model, projected by OpenPTV's own code (``optv``), see :mod:`.openptv`
 ``oracle``         the true cameras (synthetic data only): the noise floor
 =================  ============================================================
 
 Each camera is calibrated on the points it sees. Methods that need a proper
-rotation (Tsai, OpenCV) cannot represent a world frame that is left-handed
+rotation (Tsai, OpenCV, OpenPTV) cannot represent a world frame that is left-handed
 relative to the image; for them such a frame is mirrored (Z to -Z) before the
 fit and mapped back after it (:class:`MirroredCamera`), and the model's
 ``notes`` say so.
@@ -41,6 +44,7 @@ from .camera import Camera, project
 from .correction import PaperCamera, PaperOptions, central_points
 from .errors import InputError, StereocalError
 from .linear import fit_dlt, left_handed
+from .openptv import OpenPTVCamera, fit_openptv_camera
 from .sweep import OrderSelection, fit_paper_rig
 from .triangulation import triangulate
 from .validation import as_image_sizes, as_matrix, as_points
@@ -105,6 +109,14 @@ class MirroredCamera:
     def project(self, world) -> np.ndarray:
         return self.inner.project(as_points(world, "world", 3) * self._flip)
 
+    @staticmethod
+    def reconstruct_rig(cameras, pixels, *, degenerate: str = "raise"):
+        """The inner cameras' own rig reconstruction in the mirrored frame, mapped back (None without one)."""
+        if len({c.axis for c in cameras}) != 1:
+            return None
+        X = _own_reconstruction([c.inner for c in cameras], pixels, degenerate)
+        return None if X is None else X * cameras[0]._flip
+
     def to_dict(self) -> dict:
         return {"model": "mirrored", "mirrored_axis": "XYZ"[self.axis], "M": self.M.tolist(),
                 "inner": self.inner.to_dict()}
@@ -130,6 +142,8 @@ def camera_from_dict(d: dict):
             return baselines.TsaiCamera.from_dict(d)
         if str(kind).startswith("opencv"):
             return baselines.OpenCVCamera.from_dict(d)
+        if kind == "openptv":
+            return OpenPTVCamera.from_dict(d)
         if kind == "camera":
             return Camera.from_dict(d)
     except StereocalError:
@@ -137,6 +151,14 @@ def camera_from_dict(d: dict):
     except (KeyError, TypeError, ValueError, OverflowError, AttributeError, IndexError) as exc:
         raise InputError(f"camera ({kind}): missing or malformed field ({exc.__class__.__name__}: {exc})") from None
     raise InputError(f"camera: unknown model {str(kind)[:40]!r}")
+
+
+def _own_reconstruction(cameras, pixels, degenerate: str):
+    """3-D points by the rig reconstruction of the cameras' common class (``reconstruct_rig``), or None
+    when they have none (or differ): then each image is corrected and eq. (9) triangulates."""
+    kinds = {type(c) for c in cameras}
+    own = getattr(kinds.pop(), "reconstruct_rig", None) if len(kinds) == 1 else None
+    return None if own is None else own(cameras, pixels, degenerate=degenerate)
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,6 +212,9 @@ class RigModel:
         """
         if len(pixels) != len(self.cameras):
             raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(self.cameras)} cameras")
+        own = _own_reconstruction(self.cameras, pixels, degenerate)
+        if own is not None:
+            return own
         corrected = []
         for cam, uv in zip(self.cameras, pixels):
             uv = np.asarray(uv, dtype=float)
@@ -228,7 +253,7 @@ def fit_linear_camera(world, image, *, image_size=None, formulation: str = "norm
 
 
 #: Methods whose lens model needs a proper rotation (a right-handed world frame).
-ROTATION_METHODS = ("tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted")
+ROTATION_METHODS = ("tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted", "openptv")
 
 
 def _per_camera(fit_camera: Callable, *, rotation: bool) -> Callable:
@@ -293,11 +318,12 @@ def _registry() -> dict[str, Callable]:
         "opencv": _per_camera(opencv, rotation=True),
         "opencv_k1": _per_camera(lambda w, i, **kw: opencv(w, i, model="k1", **kw), rotation=True),
         "opencv_tilted": _per_camera(lambda w, i, **kw: opencv(w, i, model="tilted", **kw), rotation=True),
+        "openptv": _per_camera(fit_openptv_camera, rotation=True),
     }
 
 
 METHOD_NAMES = ("linear", "paper", "improved", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted",
-                "oracle")
+                "openptv", "oracle")
 
 
 def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigModel:
@@ -317,7 +343,8 @@ def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigMo
         Passed to the method's fitter. For ``paper`` and ``improved``: ``orders``
         (fixed, ``(P_1, Q_1, ..., P_C, Q_C)``), the fields of
         :class:`~stereocal.correction.PaperOptions` and of
-        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``formulation`` and ``n_central``.
+        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``formulation`` and ``n_central``; for
+        ``openptv``: ``pixel_size`` (mm) and ``media`` (:class:`~stereocal.openptv.Media`).
     """
     if name == "oracle":
         if truth is None or not all(isinstance(c, Camera) for c in truth) or len(truth) != points.n_cameras:

@@ -31,11 +31,11 @@ __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibra
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
 #: Accepted besides the defaults (slower, or for special lenses).
-OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1", "opencv_tilted")
+OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1", "opencv_tilted", "openptv")
 #: Relative cost of one fit of each method (measured on the study's sets), by which a progress bar
 #: weighs its steps: the cheap linear fits come first and would make an unweighted bar's estimate far off.
 FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "tsai": 6, "tsai_full": 20, "opencv": 25, "opencv_k1": 15,
-            "opencv_tilted": 35}
+            "opencv_tilted": 35, "openptv": 25}
 #: In-sample RMS above the DLT's by more than this (relative) is flagged.
 _WORSE_THAN_DLT = 1e-6
 

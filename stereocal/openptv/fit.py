@@ -1,0 +1,280 @@
+"""The ``openptv`` method: OpenPTV's camera fitted by least squares on OpenPTV's own projection.
+
+:func:`fit_openptv_camera` starts from the project's DLT (eq. 5) decomposed by RQ
+(:func:`camera_from_projection`, exact for every camera OpenPTV's model holds) and minimises the
+reprojection error of ``optv.imgcoord.image_coordinates`` + ``convert_arr_metric_to_pixel``
+(Levenberg-Marquardt, finite-difference Jacobian), freeing the parameters in three stages:
+exterior (``X0``, the angles), then interior (``cc, xh, yh`` and the shear), then the lens
+(``k1, k2, k3, p1, p2``). The scale stays 1: in ``optv`` 0.3.2 it is redundant (see
+:meth:`~stereocal.openptv.model.OpenPTVCamera.canonical`). This is how OpenPTV's maintainers fit
+it in their published comparison with proPTV and MyPTV (a minimiser over the parameters of
+``image_coordinates``), without liboptv's own ``orient()`` (``full_calibration``), which on
+exact data moves a camera away from the truth once it has a radial term and fails when one is
+freed, nor ``external_calibration``, which kills the process with more than 5 points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..baselines.common import calibration_points, check_image_size, least_squares, reprojection_rms
+from ..errors import DegenerateConfigurationError, InputError
+from ..linear import decompose_projection, fit_dlt
+from ..validation import as_matrix, as_points
+from .liboptv import calibration, control_params, metric_image_coordinates, metric_to_pixel, require_optv
+from .model import (AIR, PIXEL_OFFSET, Media, OpenPTVCamera, angles_from_rotation, camera_frame,
+                    rotation_from_angles)
+
+__all__ = ["fit_openptv_camera", "camera_from_projection", "openptv_from_model", "as_pixel_pitch", "STAGES",
+           "MIN_OPENPTV_POINTS"]
+
+#: 15 free parameters: at least 8 points (16 residuals).
+MIN_OPENPTV_POINTS = 8
+#: The fit's stages, in order: the parameters each frees (cumulative).
+STAGES = (("exterior", ("x0", "y0", "z0", "omega", "phi", "kappa")),
+          ("interior", ("cc", "xh", "yh", "shear")),
+          ("lens", ("k1", "k2", "k3", "p1", "p2")))
+#: The fit's parameter vector: a rotation increment (3), X0 (3), cc, xh, yh, shear, and the lens
+#: terms made dimensionless by the half sensor diagonal r0 (k1 r0^2, k2 r0^4, k3 r0^6, p1 r0, p2 r0).
+_N_PARAMETERS = 15
+
+
+def as_pixel_pitch(pixel_size) -> tuple[float, float]:
+    """``(dx, dy)`` in mm from one positive number or two."""
+    values = np.ravel(np.asarray(pixel_size, dtype=float)) if np.ndim(pixel_size) else np.array([pixel_size] * 2,
+                                                                                                dtype=float)
+    if values.shape != (2,) or not np.isfinite(values).all() or values.min() <= 0:
+        raise InputError(f"pixel_size: expected one or two positive pixel pitches in mm, got {pixel_size!r}")
+    return float(values[0]), float(values[1])
+
+
+def _glass(media: Media, Dm: np.ndarray) -> np.ndarray:
+    """The media's glass vector, or in air the camera's backward axis (any wall the rays cross works)."""
+    return np.asarray(media.glass, dtype=float) if media.glass is not None else Dm[:, 2].copy()
+
+
+def camera_from_projection(M, *, image_size, pixel_size=0.01, media: Media | None = None) -> OpenPTVCamera:
+    """OpenPTV's camera without lens distortion closest to the pinhole ``M`` (study pixels).
+
+    ``M ~ K [R | t]`` by RQ (:func:`~stereocal.linear.decompose_projection`); OpenPTV's ``K`` is
+    ``scx cc [[1/dx, sin(she)/dx], [0, cos(she)/dy]]`` plus the principal point, so ``she`` is
+    the angle of ``K``'s second column and ``cc`` the geometric mean of its two column lengths
+    (equal, and the result exact, when ``K`` is an OpenPTV camera's), ``xh, yh`` from the
+    principal point, ``Dm = R^T diag(1, -1, -1)`` and ``X0 = -R^T t``.
+
+    Raises
+    ------
+    DegenerateConfigurationError
+        ``M`` is not a finite camera.
+    """
+    size = check_image_size(image_size)
+    dx, dy = as_pixel_pitch(pixel_size)
+    media = AIR if media is None else media
+    dec = decompose_projection(as_matrix(M, "M", (3, 4)), method="rq")
+    K = dec.K
+    col1, col2 = K[0, 0] * dx, np.hypot(K[0, 1] * dx, K[1, 1] * dy)
+    shear = float(np.arctan2(K[0, 1] * dx, K[1, 1] * dy))
+    cc = float(np.sqrt(col1 * col2))
+    s, c = np.sin(shear), np.cos(shear)
+    yh = (size[1] / 2 - PIXEL_OFFSET - K[1, 2]) * dy / c
+    xh = (K[0, 2] - size[0] / 2 + PIXEL_OFFSET) * dx + s * yh
+    Dm = dec.R.T @ np.diag([1.0, -1.0, -1.0])
+    return OpenPTVCamera(position=tuple(-dec.R.T @ dec.t), angles=tuple(angles_from_rotation(Dm)), cc=cc, xh=xh, yh=yh,
+                         radial=(0.0, 0.0, 0.0), decentering=(0.0, 0.0), scale=1.0, shear=shear,
+                         glass=tuple(_glass(media, Dm)), image_size=size, pixel_size=(dx, dy), media=media)
+
+
+class _Problem:
+    """The reprojection residuals of OpenPTV's own projection, as a function of :data:`_N_PARAMETERS` numbers."""
+
+    def __init__(self, start: OpenPTVCamera, world: np.ndarray, image: np.ndarray):
+        self.start, self.world, self.target = start, world, image + PIXEL_OFFSET  # OpenPTV's pixels
+        self.Dm0 = start.rotation
+        self.r0 = 0.5 * float(np.hypot(start.image_size[0] * start.pixel_size[0],
+                                       start.image_size[1] * start.pixel_size[1]))
+        self.cpar = control_params([start.image_size], start.pixel_size, start.media)
+        self.cal = calibration(start)
+
+    def x0(self) -> np.ndarray:
+        s, r0 = self.start, self.r0
+        k1, k2, k3 = s.radial
+        p1, p2 = s.decentering
+        return np.array([0.0, 0.0, 0.0, *s.position, s.cc, s.xh, s.yh, s.shear,
+                         k1 * r0**2, k2 * r0**4, k3 * r0**6, p1 * r0, p2 * r0])
+
+    def fields(self, x: np.ndarray) -> dict:
+        Dm = Rotation.from_rotvec(x[:3]).as_matrix() @ self.Dm0
+        r0 = self.r0
+        return {"position": x[3:6], "angles": angles_from_rotation(Dm), "cc": x[6], "xh": x[7], "yh": x[8],
+                "shear": x[9], "radial": (x[10] / r0**2, x[11] / r0**4, x[12] / r0**6),
+                "decentering": (x[13] / r0, x[14] / r0)}
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        f, cal = self.fields(x), self.cal
+        cal.set_pos(np.asarray(f["position"], dtype=float))
+        cal.set_angles(np.asarray(f["angles"], dtype=float))
+        cal.set_primary_point(np.array([f["xh"], f["yh"], f["cc"]]))
+        cal.set_radial_distortion(np.array(f["radial"]))
+        cal.set_decentering(np.array(f["decentering"]))
+        cal.set_affine_trans(np.array([self.start.scale, f["shear"]]))
+        metric = metric_image_coordinates(cal, self.cpar, self.world)
+        r = (metric_to_pixel(self.cpar, metric) - self.target).ravel()
+        return np.where(np.isfinite(r), r, 1e6)  # a step that sends a point to infinity is refused
+
+    def camera(self, x: np.ndarray, rms: float) -> OpenPTVCamera:
+        f = self.fields(x)
+        glass = _glass(self.start.media, rotation_from_angles(f["angles"]))
+        return replace(self.start, **{k: (tuple(v) if np.ndim(v) else float(v)) for k, v in f.items()},
+                       glass=tuple(glass), rms=rms)
+
+
+def _free_mask(stage: int) -> np.ndarray:
+    names = [n for _, group in STAGES[: stage + 1] for n in group]
+    order = ("rot0", "rot1", "rot2", "x0", "y0", "z0", "cc", "xh", "yh", "shear", "k1", "k2", "k3", "p1", "p2")
+    angles = {"omega", "phi", "kappa"}
+    return np.array([(n in names) or (n.startswith("rot") and bool(angles & set(names))) for n in order])
+
+
+def fit_openptv_camera(world, image, *, image_size, pixel_size=0.01, media: Media | None = None) -> OpenPTVCamera:
+    """Calibrate one camera in OpenPTV's model from one view of a 3-D target.
+
+    Parameters
+    ----------
+    world : array_like, shape (N, 3)
+        World points, not coplanar, N >= :data:`MIN_OPENPTV_POINTS`.
+    image : array_like, shape (N, 2)
+        Their observed pixels (the study's convention: the top-left pixel's centre at (0, 0)).
+    image_size : (int, int)
+        Width and height in pixels.
+    pixel_size : float or (float, float)
+        The sensor's pitch in mm (nominal: it sets OpenPTV's metric units, not the fit's quality).
+    media : Media, optional
+        What the rays cross (air by default).
+
+    Returns
+    -------
+    OpenPTVCamera
+        Its ``rms`` is the in-sample reprojection RMS (px).
+
+    Raises
+    ------
+    InputError
+        ``optv`` is not installed, or bad arguments.
+    DegenerateConfigurationError
+        Too few, coplanar or duplicated points, or the points lie behind the DLT's camera.
+    ConvergenceError
+        A stage of the fit did not converge.
+
+    Notes
+    -----
+    The start is :func:`camera_from_projection` of the normalised DLT of all the points; the
+    stages of :data:`STAGES` each run Levenberg-Marquardt from the previous one's result, which
+    never ends above its start (the DLT camera with its aspect made OpenPTV's).
+    """
+    require_optv()
+    world, image = calibration_points(world, image, min_count=MIN_OPENPTV_POINTS, who="OpenPTV's model")
+    media = AIR if media is None else media
+    if not isinstance(media, Media):
+        raise InputError(f"media: expected a stereocal.openptv.Media, got {type(media).__name__}")
+    start = camera_from_projection(fit_dlt(world, image), image_size=image_size, pixel_size=pixel_size, media=media)
+    R, t = camera_frame(start.rotation, np.asarray(start.position))
+    if np.median(world @ R[2] + t[2]) <= 0:
+        raise DegenerateConfigurationError("world: the points lie behind the DLT's camera (a left-handed world "
+                                           "frame, which OpenPTV's rotation cannot represent)")
+    problem = _Problem(start, world, image)
+    x = problem.x0()
+    for stage in range(len(STAGES)):
+        free = _free_mask(stage)
+
+        def residuals(y, free=free):
+            full = x.copy()
+            full[free] = y
+            return problem.residuals(full)
+
+        x = x.copy()
+        x[free] = least_squares(residuals, x[free], f"OpenPTV's model ({STAGES[stage][0]} stage)")
+    rms = reprojection_rms(problem.residuals(x).reshape(-1, 2), np.zeros((len(world), 2)))
+    return problem.camera(x, rms)
+
+
+def _box_points(world_box, n: int) -> np.ndarray:
+    box = as_matrix(world_box, "world_box", (2, 3))
+    if not (box[1] > box[0]).all():
+        raise InputError(f"world_box: expected the lowest and the highest corner, (2, 3), got {box.tolist()}")
+    axes = [np.linspace(box[0, k], box[1, k], n) for k in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, media: Media | None = None):
+    """A camera of another method in OpenPTV's model, and the largest deviation of its projection (px).
+
+    Parameters
+    ----------
+    camera_model
+        A camera model of :mod:`stereocal.methods` with ``M`` (and ``project``, for a lens).
+    image_size : (int, int)
+    pixel_size : float or (float, float)
+        The pitch OpenPTV's files will use (mm).
+    world_box : array_like, shape (2, 3)
+        The lowest and highest corner of the calibrated volume (world units).
+
+    Returns
+    -------
+    (OpenPTVCamera, float)
+        The camera, and the largest distance (px) between its projection and ``camera_model``'s
+        over a 9 x 9 x 9 grid of the box and the 8 x 8 x 8 grid of its cells' centres (the points
+        that fall inside the image): 0 up to round-off where OpenPTV holds the camera exactly (a
+        DLT with OpenPTV's aspect, an OpenPTV camera), else the fit's misfit over the volume.
+
+    Raises
+    ------
+    InputError
+        The camera was fitted with its world frame mirrored (a left-handed frame: OpenPTV's
+        rotation is proper, and a file in the mirrored frame would silently put every point at
+        ``-Z``); it has no projection; or too few grid points fall in the image.
+
+    Notes
+    -----
+    Exact first: :func:`camera_from_projection` of ``M``, kept if it reproduces the camera's
+    projection to 1e-6 px. Otherwise OpenPTV's model is fitted (:func:`fit_openptv_camera`) to the
+    camera's projection of the 9 x 9 x 9 grid. The pixel convention is converted on the way
+    (OpenPTV's pixel centres are at half-integers).
+    """
+    media = AIR if media is None else media
+    if hasattr(camera_model, "inner") and hasattr(camera_model, "axis"):
+        raise InputError("camera: fitted with the world frame mirrored (left-handed relative to the image); "
+                         "OpenPTV's rotation is proper and cannot hold it: negate one world axis of the points "
+                         "and recalibrate")
+    if not hasattr(camera_model, "M"):
+        raise InputError(f"camera: a {type(camera_model).__name__} has no projection matrix; OpenPTV's model "
+                         "is a pinhole camera with a lens")
+    if isinstance(camera_model, OpenPTVCamera) and (camera_model.pixel_size, camera_model.media) == (
+            as_pixel_pitch(pixel_size), media) and camera_model.image_size == check_image_size(image_size):
+        return camera_model, 0.0
+    project = getattr(camera_model, "project", None)
+    if project is None:
+        raise InputError(f"camera: a {type(camera_model).__name__} cannot project world points")
+    fit_grid, check_grid = _box_points(world_box, 9), _box_points(world_box, 17)[1::2]
+    size = check_image_size(image_size)
+    M = np.asarray(camera_model.M, dtype=float)
+    front = np.sign(np.median(np.c_[fit_grid, np.ones(len(fit_grid))] @ M[2]))
+    if np.linalg.det(front * M[:, :3]) < 0:
+        raise InputError("camera: its world frame is left-handed relative to the image; OpenPTV's rotation is "
+                         "proper and cannot hold it: negate one world axis of the points and recalibrate")
+    candidate = camera_from_projection(M, image_size=size, pixel_size=pixel_size, media=media)
+    grid = np.vstack([fit_grid, check_grid])
+    target = as_points(project(grid), "projection", 2)
+    inside = np.isfinite(target).all(axis=1) & (target >= -0.5).all(axis=1) & (target <= np.subtract(size, 0.5)).all(
+        axis=1)
+    if inside[: len(fit_grid)].sum() < MIN_OPENPTV_POINTS:
+        raise InputError("world_box: fewer than 8 points of its grid project inside the image")
+    deviation = float(np.linalg.norm(candidate.project(grid[inside]) - target[inside], axis=1).max())
+    if deviation > 1e-6:
+        fit_inside = inside[: len(fit_grid)]
+        candidate = fit_openptv_camera(fit_grid[fit_inside], target[: len(fit_grid)][fit_inside], image_size=size,
+                                       pixel_size=pixel_size, media=media)
+        deviation = float(np.linalg.norm(candidate.project(grid[inside]) - target[inside], axis=1).max())
+    return candidate, deviation

@@ -46,6 +46,8 @@ __all__ = ["write_openptv", "read_openptv", "write_ptv_par", "read_ptv_par", "OR
 #: The ``.ori``'s numbers in order: (name, count).
 ORI_GROUPS = (("projection centre (x0 y0 z0)", 3), ("angles (omega phi kappa)", 3), ("rotation matrix", 9),
               ("principal point and distance (xh yh cc)", 3), ("glass vector", 3))
+#: Numbers per non-blank line of the ``.ori`` liboptv writes.
+_ORI_LAYOUT = (3, 3, 3, 3, 3, 2, 1, 3)
 _ADDPAR_NAMES = ("k1", "k2", "k3", "p1", "p2", "scx", "she")
 #: Largest entry of ``Dm Dm^T - I``, and of the file's matrix minus the angles', accepted (7 decimals written).
 _ROTATION_TOLERANCE = 1e-6
@@ -75,8 +77,13 @@ def _write(path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _numbers(path, expected: int, groups) -> list:
-    """The numbers of a whitespace-separated file with the line of each, or :class:`DataFileError`."""
+def _numbers(path, expected: int, groups, layout=None) -> tuple[list, list]:
+    """The numbers of a whitespace-separated file and the line of each, or :class:`DataFileError`.
+
+    The file is read free-format, as liboptv's ``fscanf`` reads it; when it holds too few or too
+    many numbers, the line named is the first whose count differs from ``layout`` (the numbers per
+    non-blank line that liboptv writes), else the last line read.
+    """
     try:
         with open(path, encoding="utf-8", errors="strict") as fh:
             text = fh.read()
@@ -87,9 +94,6 @@ def _numbers(path, expected: int, groups) -> list:
     values, line_of = [], []
     for number, line in enumerate(text.splitlines(), start=1):
         for token in line.split():
-            if len(values) == expected:
-                raise DataFileError(f"{path}, line {number}: more than the {expected} numbers of the file "
-                                    f"({token[:20]!r} is one too many)")
             try:
                 value = float(token)
             except ValueError:
@@ -98,9 +102,14 @@ def _numbers(path, expected: int, groups) -> list:
                 raise DataFileError(f"{path}, line {number}: {_name_of(len(values), groups)} is not finite ({token})")
             values.append(value)
             line_of.append(number)
-    if len(values) < expected:
-        last = len(text.splitlines())
-        raise DataFileError(f"{path}, line {max(last, 1)}: ends after {len(values)} of its {expected} numbers; "
+    if len(values) != expected:
+        counts = [(n, line_of.count(n)) for n in dict.fromkeys(line_of)]
+        off = [n for (n, got), want in zip(counts, layout or ()) if got != want]
+        where = off[0] if off else (line_of[min(len(values), expected)] if len(values) > expected
+                                    else (line_of[-1] if line_of else 1))
+        if len(values) > expected:
+            raise DataFileError(f"{path}, line {where}: {len(values)} numbers, more than the file's {expected}")
+        raise DataFileError(f"{path}, line {where}: the file ends after {len(values)} of its {expected} numbers; "
                             f"missing the {_name_of(len(values), groups)}")
     return values, line_of
 
@@ -134,7 +143,7 @@ def read_openptv(ori_path, addpar_path=None, *, image_size, pixel_size, media: M
         missing, not a number, not finite, one too many; a rotation matrix that is not orthonormal
         or not the angles'; a non-positive ``cc`` or scale, a zero glass vector).
     """
-    values, line_of = _numbers(ori_path, 21, ORI_GROUPS)
+    values, line_of = _numbers(ori_path, 21, ORI_GROUPS, _ORI_LAYOUT)
     angles, Dm = values[3:6], np.reshape(values[6:15], (3, 3))
     orthonormal = np.abs(Dm @ Dm.T - np.eye(3)).max()
     if orthonormal > _ROTATION_TOLERANCE or np.linalg.det(Dm) < 0:
@@ -151,7 +160,7 @@ def read_openptv(ori_path, addpar_path=None, *, image_size, pixel_size, media: M
         raise DataFileError(f"{ori_path}, line {line_of[18]}: the glass vector is zero (liboptv then projects NaN)")
     lens = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]
     if addpar_path is not None:
-        lens, add_lines = _numbers(addpar_path, 7, tuple((n, 1) for n in _ADDPAR_NAMES))
+        lens, add_lines = _numbers(addpar_path, 7, tuple((n, 1) for n in _ADDPAR_NAMES), (7,))
         if lens[5] <= 0 or not abs(lens[6]) < np.pi / 2:
             raise DataFileError(f"{addpar_path}, line {add_lines[5]}: expected scx > 0 and |she| < pi/2, "
                                 f"got {lens[5]}, {lens[6]}")

@@ -35,11 +35,13 @@ __all__ = ["fit_openptv_camera", "camera_from_projection", "openptv_from_model",
 MIN_OPENPTV_POINTS = 8
 #: The fit's stages, in order: the parameters each frees (cumulative).
 STAGES = (("exterior", ("x0", "y0", "z0", "omega", "phi", "kappa")),
-          ("interior", ("cc", "xh", "yh", "shear")),
+          ("interior", ("cc", "xh", "yh", "shear", "aspect")),
           ("lens", ("k1", "k2", "k3", "p1", "p2")))
-#: The fit's parameter vector: a rotation increment (3), X0 (3), cc, xh, yh, shear, and the lens
-#: terms made dimensionless by the half sensor diagonal r0 (k1 r0^2, k2 r0^4, k3 r0^6, p1 r0, p2 r0).
-_N_PARAMETERS = 15
+#: The fit's parameter vector: a rotation increment (3), X0 (3), cc, xh, yh, shear, the lens
+#: terms made dimensionless by the half sensor diagonal r0 (k1 r0^2, k2 r0^4, k3 r0^6, p1 r0, p2 r0),
+#: and the pixel height's factor (fitted only with ``fit_pixel_aspect``).
+_PARAMETERS = ("rot0", "rot1", "rot2", "x0", "y0", "z0", "cc", "xh", "yh", "shear", "k1", "k2", "k3", "p1", "p2",
+               "aspect")
 
 
 def as_pixel_pitch(pixel_size) -> tuple[float, float]:
@@ -88,7 +90,7 @@ def camera_from_projection(M, *, image_size, pixel_size=0.01, media: Media | Non
 
 
 class _Problem:
-    """The reprojection residuals of OpenPTV's own projection, as a function of :data:`_N_PARAMETERS` numbers."""
+    """The reprojection residuals of OpenPTV's own projection, as a function of the :data:`_PARAMETERS`."""
 
     def __init__(self, start: OpenPTVCamera, world: np.ndarray, image: np.ndarray):
         self.start, self.world, self.target = start, world, image + PIXEL_OFFSET  # OpenPTV's pixels
@@ -103,14 +105,15 @@ class _Problem:
         k1, k2, k3 = s.radial
         p1, p2 = s.decentering
         return np.array([0.0, 0.0, 0.0, *s.position, s.cc, s.xh, s.yh, s.shear,
-                         k1 * r0**2, k2 * r0**4, k3 * r0**6, p1 * r0, p2 * r0])
+                         k1 * r0**2, k2 * r0**4, k3 * r0**6, p1 * r0, p2 * r0, 1.0])
 
     def fields(self, x: np.ndarray) -> dict:
         Dm = Rotation.from_rotvec(x[:3]).as_matrix() @ self.Dm0
         r0 = self.r0
         return {"position": x[3:6], "angles": angles_from_rotation(Dm), "cc": x[6], "xh": x[7], "yh": x[8],
                 "shear": x[9], "radial": (x[10] / r0**2, x[11] / r0**4, x[12] / r0**6),
-                "decentering": (x[13] / r0, x[14] / r0)}
+                "decentering": (x[13] / r0, x[14] / r0),
+                "pixel_size": (self.start.pixel_size[0], self.start.pixel_size[1] * x[15])}
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         f, cal = self.fields(x), self.cal
@@ -120,6 +123,7 @@ class _Problem:
         cal.set_radial_distortion(np.array(f["radial"]))
         cal.set_decentering(np.array(f["decentering"]))
         cal.set_affine_trans(np.array([self.start.scale, f["shear"]]))
+        self.cpar.set_pixel_size(f["pixel_size"])
         metric = metric_image_coordinates(cal, self.cpar, self.world)
         r = (metric_to_pixel(self.cpar, metric) - self.target).ravel()
         return np.where(np.isfinite(r), r, 1e6)  # a step that sends a point to infinity is refused
@@ -131,14 +135,14 @@ class _Problem:
                        glass=tuple(glass), rms=rms)
 
 
-def _free_mask(stage: int) -> np.ndarray:
-    names = [n for _, group in STAGES[: stage + 1] for n in group]
-    order = ("rot0", "rot1", "rot2", "x0", "y0", "z0", "cc", "xh", "yh", "shear", "k1", "k2", "k3", "p1", "p2")
+def _free_mask(stage: int, fit_pixel_aspect: bool) -> np.ndarray:
+    names = {n for _, group in STAGES[: stage + 1] for n in group} - (set() if fit_pixel_aspect else {"aspect"})
     angles = {"omega", "phi", "kappa"}
-    return np.array([(n in names) or (n.startswith("rot") and bool(angles & set(names))) for n in order])
+    return np.array([(n in names) or (n.startswith("rot") and bool(angles & names)) for n in _PARAMETERS])
 
 
-def fit_openptv_camera(world, image, *, image_size, pixel_size=0.01, media: Media | None = None) -> OpenPTVCamera:
+def fit_openptv_camera(world, image, *, image_size, pixel_size=0.01, media: Media | None = None,
+                       fit_pixel_aspect: bool = False) -> OpenPTVCamera:
     """Calibrate one camera in OpenPTV's model from one view of a 3-D target.
 
     Parameters
@@ -153,6 +157,12 @@ def fit_openptv_camera(world, image, *, image_size, pixel_size=0.01, media: Medi
         The sensor's pitch in mm (nominal: it sets OpenPTV's metric units, not the fit's quality).
     media : Media, optional
         What the rays cross (air by default).
+    fit_pixel_aspect : bool
+        Also fit the pixel height (``ptv.par``'s ``pix_y``) with ``pix_x`` held: ``optv`` 0.3.2's
+        model has no aspect ratio of its own (its scale multiplies both axes), so a camera whose
+        ``fy / fx`` is not ``cos(she) pix_x / pix_y`` cannot be held with the nominal pitch. Off by
+        default: OpenPTV's users give the pitch; the study's synthetic cameras (``fy / fx`` 0.955
+        and 0.949) need it.
 
     Returns
     -------
@@ -187,7 +197,7 @@ def fit_openptv_camera(world, image, *, image_size, pixel_size=0.01, media: Medi
     problem = _Problem(start, world, image)
     x = problem.x0()
     for stage in range(len(STAGES)):
-        free = _free_mask(stage)
+        free = _free_mask(stage, bool(fit_pixel_aspect))
 
         def residuals(y, free=free):
             full = x.copy()
@@ -262,8 +272,9 @@ def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, 
     M = np.asarray(camera_model.M, dtype=float)
     front = np.sign(np.median(np.c_[fit_grid, np.ones(len(fit_grid))] @ M[2]))
     if np.linalg.det(front * M[:, :3]) < 0:
-        raise InputError("camera: its world frame is left-handed relative to the image; OpenPTV's rotation is "
-                         "proper and cannot hold it: negate one world axis of the points and recalibrate")
+        raise InputError("camera: world_box lies behind the camera of its projection matrix: its world frame is "
+                         "left-handed relative to the image (OpenPTV's rotation is proper and cannot hold it: negate "
+                         "one world axis of the points and recalibrate), or world_box is not the calibrated volume")
     candidate = camera_from_projection(M, image_size=size, pixel_size=pixel_size, media=media)
     grid = np.vstack([fit_grid, check_grid])
     target = as_points(project(grid), "projection", 2)

@@ -3,10 +3,11 @@ use, with its traps handled here once.
 
 Traps of ``optv`` 0.3.2, measured (the numbers are in the package's docstring):
 
-* ``ControlParams``' default multimedia parameters are not air: ``n2 = 0`` with no layer, and a
-  zero glass vector, give NaN projections. :func:`control_params` always sets every medium
-  (air is ``n1 = n2 = n3 = 1`` with one layer of thickness 0) and every camera built here gets a
-  non-zero glass vector.
+* The defaults are not air: a default ``Calibration`` has a zero glass vector, and every
+  projection is then NaN; a default ``ControlParams`` has no wall and ``n2 = 0``, which
+  ``image_coordinates`` treats as air but ``point_positions`` turns into NaN rays (its ray tracing
+  divides by ``n2``). :func:`control_params` always sets every medium (air is ``n1 = n2 = n3 = 1``
+  with one wall of thickness 0) and every camera built here has a non-zero glass vector.
 * ``external_calibration`` (liboptv's ``raw_orient``) kills the process with a segmentation fault
   for 6 or more points; nothing in this package calls it.
 * ``Calibration.from_file`` on a malformed ``.ori`` keeps a NULL pointer, and the next access

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..baselines.common import calibration_points, check_image_size, least_squares, reprojection_rms
+from ..camera import project as project_pinhole
 from ..errors import DegenerateConfigurationError, InputError
 from ..linear import decompose_projection, fit_dlt
 from ..validation import as_matrix, as_points
@@ -218,6 +219,11 @@ def _box_points(world_box, n: int) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
+def _in_image(uv: np.ndarray, size) -> np.ndarray:
+    """Which pixels (the study's convention) lie on the image."""
+    return np.isfinite(uv).all(axis=1) & (uv >= -0.5).all(axis=1) & (uv <= np.subtract(size, 0.5)).all(axis=1)
+
+
 def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, media: Media | None = None):
     """A camera of another method in OpenPTV's model, and the largest deviation of its projection (px).
 
@@ -236,8 +242,11 @@ def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, 
     (OpenPTVCamera, float)
         The camera, and the largest distance (px) between its projection and ``camera_model``'s
         over a 9 x 9 x 9 grid of the box and the 8 x 8 x 8 grid of its cells' centres (the points
-        that fall inside the image): 0 up to round-off where OpenPTV holds the camera exactly (a
-        DLT with OpenPTV's aspect, an OpenPTV camera), else the fit's misfit over the volume.
+        in front of the camera whose pinhole and lens projections both fall inside the image): 0
+        up to round-off where OpenPTV holds the camera exactly (a DLT with OpenPTV's aspect, an
+        OpenPTV camera), else the fit's misfit over the volume, which includes how the source
+        model extrapolates where no calibration point was (a box much larger than the points
+        judges that too).
 
     Raises
     ------
@@ -278,8 +287,10 @@ def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, 
     candidate = camera_from_projection(M, image_size=size, pixel_size=pixel_size, media=media)
     grid = np.vstack([fit_grid, check_grid])
     target = as_points(project(grid), "projection", 2)
-    inside = np.isfinite(target).all(axis=1) & (target >= -0.5).all(axis=1) & (target <= np.subtract(size, 0.5)).all(
-        axis=1)
+    # seen: in front, and inside the image both ideally (M) and through the lens, which outside the
+    # calibrated field can fold points from far outside the view back into the image
+    ideal = project_pinhole(M, grid)
+    inside = (np.c_[grid, np.ones(len(grid))] @ (front * M[2]) > 0) & _in_image(target, size) & _in_image(ideal, size)
     if inside[: len(fit_grid)].sum() < MIN_OPENPTV_POINTS:
         raise InputError("world_box: fewer than 8 points of its grid project inside the image")
     deviation = float(np.linalg.norm(candidate.project(grid[inside]) - target[inside], axis=1).max())

@@ -425,8 +425,8 @@ def _ori_lines(tmp_path):
     (lambda lines: [lines[0].replace("100", "1O0", 1)] + lines[1:], "line 1: expected a number, got '1O0'"),
     (lambda lines: lines[:3] + ["    1 0 0", "    0 1 0", "    0 1 1"] + lines[6:], "lines 4-6: the rotation matrix "
                                                                                      "is not a rotation"),
-    (lambda lines: lines[:3] + ["    1 0 0", "    0 1 0", "    0 0 1"] + lines[6:], "lines 4-6: the rotation matrix "
-                                                                                     "differs from the one of the angles"),
+    (lambda lines: lines[:3] + ["    1 0 0", "    0 1 0", "    0 0 1"] + lines[6:],
+     "lines 4-6: the rotation matrix differs from the one of the angles"),
     (lambda lines: lines[:8] + ["    -16"] + lines[9:], "line 9: the principal distance"),
     (lambda lines: lines[:10] + ["    0 0 0"], "line 11: the glass vector is zero"),
 ])

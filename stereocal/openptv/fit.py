@@ -18,11 +18,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import scipy.optimize
 from scipy.spatial.transform import Rotation
 
-from ..baselines.common import calibration_points, check_image_size, least_squares, reprojection_rms
+from ..baselines.common import calibration_points, check_image_size, reprojection_rms
 from ..camera import project as project_pinhole
-from ..errors import DegenerateConfigurationError, InputError
+from ..errors import ConvergenceError, DegenerateConfigurationError, InputError
 from ..linear import decompose_projection, fit_dlt
 from ..validation import as_matrix, as_points
 from .liboptv import calibration, control_params, metric_image_coordinates, metric_to_pixel, require_optv
@@ -136,6 +137,17 @@ class _Problem:
                        glass=tuple(glass), rms=rms)
 
 
+def _solve(fun, x0: np.ndarray, what: str) -> np.ndarray:
+    """Levenberg-Marquardt (MINPACK) with the tolerances of :func:`~stereocal.baselines.common.least_squares`,
+    and room for the finite-difference Jacobian (16 evaluations each) of a strong lens: up to 20,000
+    evaluations, where the real sets need at most about 2,000 per stage."""
+    result = scipy.optimize.least_squares(fun, x0, method="lm", x_scale="jac", ftol=1e-14, xtol=1e-14, gtol=1e-14,
+                                          max_nfev=20000)
+    if result.status <= 0 or not np.all(np.isfinite(result.x)):
+        raise ConvergenceError(f"world/image: {what} did not converge ({result.message})")
+    return result.x
+
+
 def _free_mask(stage: int, fit_pixel_aspect: bool) -> np.ndarray:
     names = {n for _, group in STAGES[: stage + 1] for n in group} - (set() if fit_pixel_aspect else {"aspect"})
     angles = {"omega", "phi", "kappa"}
@@ -206,7 +218,7 @@ def fit_openptv_camera(world, image, *, image_size, pixel_size=0.01, media: Medi
             return problem.residuals(full)
 
         x = x.copy()
-        x[free] = least_squares(residuals, x[free], f"OpenPTV's model ({STAGES[stage][0]} stage)")
+        x[free] = _solve(residuals, x[free], f"OpenPTV's model ({STAGES[stage][0]} stage)")
     rms = reprojection_rms(problem.residuals(x).reshape(-1, 2), np.zeros((len(world), 2)))
     return problem.camera(x, rms)
 

@@ -26,7 +26,8 @@ from stereocal.openptv import (AIR, Media, OpenPTVCamera, camera_from_projection
 from stereocal.openptv.model import undistort_sensor
 from stereocal.points import MultiViewPoints
 
-optv_calibration = pytest.importorskip("optv.calibration")  # pinned in environment.txt: present in make test
+# optv is pinned in environment.txt: these tests run (never skip) in make test and CI
+import optv.calibration as optv_calibration  # noqa: E402
 from optv.imgcoord import image_coordinates  # noqa: E402
 from optv.parameters import ControlParams  # noqa: E402
 from optv.transforms import (convert_arr_metric_to_pixel, correct_arr_brown_affine,  # noqa: E402

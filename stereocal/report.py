@@ -36,6 +36,9 @@ OPTIONAL_METHODS = ("improved", "tsai_full", "opencv_k1", "opencv_tilted", "open
 #: weighs its steps: the cheap linear fits come first and would make an unweighted bar's estimate far off.
 FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "tsai": 6, "tsai_full": 20, "opencv": 25, "opencv_k1": 15,
             "opencv_tilted": 35, "openptv": 25}
+#: Why OpenPTV's model may end above the DLT: optv 0.3.2's scale multiplies both sensor axes.
+_OPENPTV_ASPECT = ("optv 0.3.2's model has no aspect ratio of its own: with the nominal square pixels it holds only "
+                   "cameras with fy/fx = cos(shear), and no tilted sensor or view through a window")
 #: In-sample RMS above the DLT's by more than this (relative) is flagged.
 _WORSE_THAN_DLT = 1e-6
 
@@ -109,6 +112,7 @@ def _flags(name: str, entry: dict, diagnostics: list[dict], model: RigModel, poi
             continue
         why = ("the correction makes the points consistent with the camera of its first step, fitted to the central "
                "points only (too few or too clustered, or a gross error among them)" if name in ("paper", "improved")
+               else _OPENPTV_ASPECT if name == "openptv"
                else "a tilted sensor or a view through a window, which this lens model cannot represent")
         flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
                      f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg ({why})")

@@ -537,3 +537,18 @@ def test_fit_refuses_too_few_points(views):
         fit_openptv_camera(world[:7], uv[:7], image_size=SIZE)
     with pytest.raises(InputError, match="pixel_size"):
         fit_openptv_camera(world, uv, image_size=SIZE, pixel_size=-1.0)
+
+
+def test_a_camera_openptv_cannot_hold_is_flagged(tmp_path, views, capsys):
+    world, _ = views
+    stretched = OpenPTVCamera(**{**TRUE, "radial": (0.0,) * 3, "decentering": (0.0, 0.0)}, image_size=SIZE,
+                              pixel_size=(PIX, PIX * 1.05))
+    uv = stretched.project(world)
+    inside = ((uv > 0) & (uv < np.subtract(SIZE, 1))).all(axis=1)
+    csv, out = tmp_path / "one.csv", tmp_path / "one.json"
+    write_points_csv(csv, MultiViewPoints(world[inside], uv[inside]))
+    assert main(["calibrate", str(csv), "--image-size", *map(str, SIZE), "--methods", "linear,openptv",
+                 "--repeats", "1", "--json", str(out)]) == 0
+    capsys.readouterr()
+    flags = json.loads(out.read_text())["methods"]["openptv"]["flags"]
+    assert len(flags) == 1 and "no aspect ratio of its own" in flags[0]

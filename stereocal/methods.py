@@ -50,6 +50,7 @@ from .triangulation import triangulate
 from .validation import as_image_sizes, as_matrix, as_points
 
 __all__ = ["CameraModel", "LinearCamera", "MirroredCamera", "RigModel", "fit_method", "method_fitter",
+           "corrected_triangulation",
            "camera_from_dict", "METHOD_NAMES", "IMPROVED_DEFAULTS", "ROTATION_METHODS"]
 
 
@@ -110,12 +111,14 @@ class MirroredCamera:
         return self.inner.project(as_points(world, "world", 3) * self._flip)
 
     @staticmethod
-    def reconstruct_rig(cameras, pixels, *, degenerate: str = "raise"):
-        """The inner cameras' own rig reconstruction in the mirrored frame, mapped back (None without one)."""
-        if len({c.axis for c in cameras}) != 1:
-            return None
-        X = _own_reconstruction([c.inner for c in cameras], pixels, degenerate)
-        return None if X is None else X * cameras[0]._flip
+    def reconstruct_rig(cameras, pixels, *, degenerate: str = "raise") -> np.ndarray:
+        """The inner cameras' own rig reconstruction (``reconstruct_rig`` of their class) in the mirrored
+        frame, mapped back; without one, each image corrected and eq. (9), as for any rig."""
+        kinds = {type(c.inner) for c in cameras}
+        own = getattr(kinds.pop(), "reconstruct_rig", None) if len(kinds) == 1 else None
+        if own is None or len({c.axis for c in cameras}) != 1:
+            return corrected_triangulation(cameras, pixels, degenerate=degenerate)
+        return own([c.inner for c in cameras], pixels, degenerate=degenerate) * cameras[0]._flip
 
     def to_dict(self) -> dict:
         return {"model": "mirrored", "mirrored_axis": "XYZ"[self.axis], "M": self.M.tolist(),
@@ -153,12 +156,20 @@ def camera_from_dict(d: dict):
     raise InputError(f"camera: unknown model {str(kind)[:40]!r}")
 
 
-def _own_reconstruction(cameras, pixels, degenerate: str):
-    """3-D points by the rig reconstruction of the cameras' common class (``reconstruct_rig``), or None
-    when they have none (or differ): then each image is corrected and eq. (9) triangulates."""
-    kinds = {type(c) for c in cameras}
-    own = getattr(kinds.pop(), "reconstruct_rig", None) if len(kinds) == 1 else None
-    return None if own is None else own(cameras, pixels, degenerate=degenerate)
+def corrected_triangulation(cameras, pixels, *, degenerate: str = "raise") -> np.ndarray:
+    """3-D points of every camera's pixels (NaN: not seen): each image corrected (``correct``), then eq. (9)."""
+    corrected = []
+    for cam, uv in zip(cameras, pixels):
+        uv = np.asarray(uv, dtype=float)
+        seen = ~np.isnan(uv).any(axis=1)
+        out = np.full(uv.shape, np.nan)
+        if seen.any():
+            with np.errstate(over="ignore", invalid="ignore"):
+                out[seen] = cam.correct(uv[seen])
+        if degenerate == "nan":
+            out[~np.isfinite(out).all(axis=1)] = np.nan
+        corrected.append(out)
+    return triangulate([c.M for c in cameras], corrected, degenerate=degenerate)
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,21 +223,11 @@ class RigModel:
         """
         if len(pixels) != len(self.cameras):
             raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(self.cameras)} cameras")
-        own = _own_reconstruction(self.cameras, pixels, degenerate)
-        if own is not None:
-            return own
-        corrected = []
-        for cam, uv in zip(self.cameras, pixels):
-            uv = np.asarray(uv, dtype=float)
-            seen = ~np.isnan(uv).any(axis=1)
-            out = np.full(uv.shape, np.nan)
-            if seen.any():
-                with np.errstate(over="ignore", invalid="ignore"):
-                    out[seen] = cam.correct(uv[seen])
-            if degenerate == "nan":
-                out[~np.isfinite(out).all(axis=1)] = np.nan
-            corrected.append(out)
-        return triangulate([c.M for c in self.cameras], corrected, degenerate=degenerate)
+        kinds = {type(c) for c in self.cameras}
+        own = getattr(kinds.pop(), "reconstruct_rig", None) if len(kinds) == 1 else None
+        if own is not None:  # a model that reconstructs a rig itself (OpenPTV's point_positions)
+            return own(self.cameras, [np.asarray(uv, dtype=float) for uv in pixels], degenerate=degenerate)
+        return corrected_triangulation(self.cameras, pixels, degenerate=degenerate)
 
     def reconstruct_points(self, points) -> np.ndarray:
         return self.reconstruct(*points.pixels)

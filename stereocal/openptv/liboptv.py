@@ -9,7 +9,18 @@ Traps of ``optv`` 0.3.2, measured (the numbers are in the package's docstring):
   divides by ``n2``). :func:`control_params` always sets every medium (air is ``n1 = n2 = n3 = 1``
   with one wall of thickness 0) and every camera built here has a non-zero glass vector.
 * ``external_calibration`` (liboptv's ``raw_orient``) kills the process with a segmentation fault
-  for 6 or more points; nothing in this package calls it.
+  for 6 or more points (4 and 5 work); nothing in this package calls it.
+* ``full_calibration`` (liboptv's ``orient()``) on exact data from ``image_coordinates``, started at
+  the true camera with ``k1 = -1e-4`` (mm^-2; 1280 x 1024 px of 0.01 mm, cc = 12 mm) and only the
+  exterior free, ends 0.063 px RMS and 0.24 mm from the truth (0.63 px and 2.4 mm with
+  ``k1 = -1e-3``: it compares a corrected point with a distorted projection); with ``k1`` or every
+  lens term free it fails ("Orientation iteration failed") even from the truth. The ``openptv``
+  method does not use it.
+* ``correct_brown_affine_exact`` (``distorted_to_flat``, and so ``MatchedCoords``) inverts the
+  affine step of older liboptv, not 0.3.2's: with ``scx = 1.01, she = 0.02`` it is off by 0.045 mm
+  (4.5 px of 0.01 mm). :func:`stereocal.openptv.model.undistort_sensor` is the exact inverse.
+* ``point_positions`` through media other than air stops liboptv's refraction iteration at 1e-3
+  (world units): on exact data of a water tank it is 4e-4 mm off.
 * ``Calibration.from_file`` on a malformed ``.ori`` keeps a NULL pointer, and the next access
   kills the process: files are read by :func:`stereocal.openptv.files.read_openptv`, which
   validates them, and only a validated file ever reaches liboptv.

@@ -85,7 +85,7 @@ def _numbers(path, expected: int, groups, layout=None) -> tuple[list, list]:
     non-blank line that liboptv writes), else the last line read.
     """
     try:
-        with open(path, encoding="utf-8", errors="strict") as fh:
+        with open(path, encoding="utf-8-sig", errors="strict") as fh:
             text = fh.read()
     except FileNotFoundError:
         raise DataFileError(f"{path}: file not found") from None
@@ -211,7 +211,7 @@ def read_ptv_par(path) -> dict:
     """``ptv.par`` as ``{"n_cameras", "image_names", "calibration_names", "image_size", "pixel_size", "media"}``
     (the media's glass vector comes from each ``.ori``); :class:`DataFileError` naming file and line."""
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8-sig") as fh:
             lines = [line.strip() for line in fh.read().splitlines()]
     except FileNotFoundError:
         raise DataFileError(f"{path}: file not found") from None

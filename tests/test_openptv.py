@@ -552,3 +552,12 @@ def test_a_camera_openptv_cannot_hold_is_flagged(tmp_path, views, capsys):
     capsys.readouterr()
     flags = json.loads(out.read_text())["methods"]["openptv"]["flags"]
     assert len(flags) == 1 and "no aspect ratio of its own" in flags[0]
+
+
+def test_huge_or_binary_files_are_refused(tmp_path):
+    big, binary = tmp_path / "big.ori", tmp_path / "bin.ori"
+    big.write_text("1 " * 600_000)
+    binary.write_bytes(b"\xff\xfe\x00\x01" * 10)
+    for path, what in ((big, "larger than"), (binary, "cannot read it")):
+        with pytest.raises(DataFileError, match=what):
+            read_openptv(path, None, image_size=SIZE, pixel_size=PIX)

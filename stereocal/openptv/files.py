@@ -46,6 +46,8 @@ __all__ = ["write_openptv", "read_openptv", "write_ptv_par", "read_ptv_par", "OR
 #: The ``.ori``'s numbers in order: (name, count).
 ORI_GROUPS = (("projection centre (x0 y0 z0)", 3), ("angles (omega phi kappa)", 3), ("rotation matrix", 9),
               ("principal point and distance (xh yh cc)", 3), ("glass vector", 3))
+#: Largest file read (bytes): an .ori is about 300.
+_MAX_BYTES = 1_000_000
 #: Numbers per non-blank line of the ``.ori`` liboptv writes.
 _ORI_LAYOUT = (3, 3, 3, 3, 3, 2, 1, 3)
 _ADDPAR_NAMES = ("k1", "k2", "k3", "p1", "p2", "scx", "she")
@@ -85,6 +87,8 @@ def _numbers(path, expected: int, groups, layout=None) -> tuple[list, list]:
     non-blank line that liboptv writes), else the last line read.
     """
     try:
+        if os.path.getsize(path) > _MAX_BYTES:
+            raise DataFileError(f"{path}: larger than {_MAX_BYTES} bytes; not an OpenPTV camera file")
         with open(path, encoding="utf-8-sig", errors="strict") as fh:
             text = fh.read()
     except FileNotFoundError:
@@ -211,6 +215,8 @@ def read_ptv_par(path) -> dict:
     """``ptv.par`` as ``{"n_cameras", "image_names", "calibration_names", "image_size", "pixel_size", "media"}``
     (the media's glass vector comes from each ``.ori``); :class:`DataFileError` naming file and line."""
     try:
+        if os.path.getsize(path) > _MAX_BYTES:
+            raise DataFileError(f"{path}: larger than {_MAX_BYTES} bytes; not OpenPTV's ptv.par")
         with open(path, encoding="utf-8-sig") as fh:
             lines = [line.strip() for line in fh.read().splitlines()]
     except FileNotFoundError:

@@ -187,6 +187,33 @@ def test_noise_floor(views):
     assert np.abs(fitted.project(world) - uv).max() < 0.2
 
 
+def test_analytic_jacobian_is_the_slope_of_liboptvs_residuals(views):
+    """The fit's search direction (the model's formulas differentiated by hand) against central
+    differences of liboptv's own residuals, at the start and at a camera with every lens term,
+    the shear and the pixel height away from it."""
+    from stereocal.linear import fit_dlt
+    from stereocal.openptv.fit import _Problem
+
+    world, uv = views
+    start = camera_from_projection(fit_dlt(world, uv), image_size=SIZE, pixel_size=PIX)
+    problem = _Problem(start, world, uv)
+    x0 = problem.x0()
+    moved = x0 + np.r_[1e-3, -2e-3, 1.5e-3, 2.0, -3.0, 5.0, 0.05, 0.01, -0.01, 0.004, -0.02, 0.01, 0.003, 1e-3,
+                       -2e-3, 0.02]
+    for x in (x0, moved):
+        J = problem.jacobian(x)
+        numeric = np.empty_like(J)
+        for k in range(x.size):
+            h = 1e-6 * max(1.0, abs(x[k]))
+            up, down = x.copy(), x.copy()
+            up[k] += h
+            down[k] -= h
+            numeric[:, k] = (problem.residuals(up) - problem.residuals(down)) / (2 * h)
+        scale = np.abs(numeric).max(axis=0)
+        assert (scale > 0).all()
+        assert (np.abs(J - numeric).max(axis=0) < 1e-6 * scale).all()
+
+
 def test_pixel_aspect_is_fitted_when_asked(views):
     world, _ = views
     stretched = OpenPTVCamera(**TRUE, image_size=SIZE, pixel_size=(PIX, PIX * 1.05))

@@ -3,7 +3,8 @@
 :func:`fit_openptv_camera` starts from the project's DLT (eq. 5) decomposed by RQ
 (:func:`camera_from_projection`, exact for every camera OpenPTV's model holds) and minimises the
 reprojection error of ``optv.imgcoord.image_coordinates`` + ``convert_arr_metric_to_pixel``
-(Levenberg-Marquardt, finite-difference Jacobian), freeing the parameters in three stages:
+(Levenberg-Marquardt; in air with the model's Jacobian written out, through media by finite
+differences), freeing the parameters in three stages:
 exterior (``X0``, the angles), then interior (``cc, xh, yh`` and the shear), then the lens
 (``k1, k2, k3, p1, p2``). The scale stays 1: in ``optv`` 0.3.2 it is redundant (see
 :meth:`~stereocal.openptv.model.OpenPTVCamera.canonical`). This is how OpenPTV's maintainers fit
@@ -130,6 +131,59 @@ class _Problem:
         r = (metric_to_pixel(self.cpar, metric) - self.target).ravel()
         return np.where(np.isfinite(r), r, 1e6)  # a step that sends a point to infinity is refused
 
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """d residuals / d x of the model's formulas (:mod:`stereocal.openptv.model`, steps 1-5), whose
+        values equal liboptv's projection to round-off in air; a search direction only (the residuals
+        stay liboptv's), and only in air (the fit takes finite differences through media)."""
+        f, W = self.fields(x), self.world
+        Dm = rotation_from_angles(f["angles"])
+        d = W - np.asarray(f["position"])
+        Xc = d @ Dm  # Dm^T d, row by row
+        cc, scx, she = f["cc"], self.start.scale, f["shear"]
+        inv = 1.0 / Xc[:, 2]
+        xf, yf = -cc * Xc[:, 0] * inv, -cc * Xc[:, 1] * inv
+        gx = np.column_stack([-cc * inv, np.zeros_like(inv), -xf * inv])  # d xf / d Xc
+        gy = np.column_stack([np.zeros_like(inv), -cc * inv, -yf * inv])
+        # d Xc / d w = Dm^T [d]x J_l(w); d Xc / d X0 = -Dm^T
+        w = x[:3]
+        theta = float(np.linalg.norm(w))
+        Wx = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+        Jl = np.eye(3) if theta < 1e-12 else (np.eye(3) + (1 - np.cos(theta)) / theta**2 * Wx
+                                              + (theta - np.sin(theta)) / theta**3 * Wx @ Wx)
+        dx_ = np.einsum("ij,njk->nik", Dm.T, _cross_matrices(d)) @ Jl  # (N, 3, 3)
+        geo = np.concatenate([dx_, np.broadcast_to(-Dm.T, dx_.shape)], axis=2)  # d Xc / d (w, X0)
+        x_, y_ = xf + f["xh"], yf + f["yh"]
+        (k1, k2, k3), (p1, p2), r0 = f["radial"], f["decentering"], self.r0
+        r2 = x_ * x_ + y_ * y_
+        fr = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        g = k1 + r2 * (2 * k2 + 3 * k3 * r2)
+        jxx, jyy = fr + 2 * x_ * x_ * g + 6 * p1 * x_ + 2 * p2 * y_, fr + 2 * y_ * y_ * g + 6 * p2 * y_ + 2 * p1 * x_
+        jxy = 2 * x_ * y_ * g + 2 * p1 * y_ + 2 * p2 * x_
+        # d (xd, yd) / d (x, y) times d (x, y) / d (w, X0, cc, xh, yh)
+        dxy = np.stack([np.einsum("nk,nkj->nj", gx, geo), np.einsum("nk,nkj->nj", gy, geo)], axis=1)  # (N, 2, 6)
+        dxy = np.concatenate([dxy, np.stack([np.column_stack([xf / cc, np.ones_like(xf), np.zeros_like(xf)]),
+                                             np.column_stack([yf / cc, np.zeros_like(yf), np.ones_like(yf)])],
+                                            axis=1)], axis=2)  # (N, 2, 9)
+        dd = np.stack([jxx[:, None] * dxy[:, 0] + jxy[:, None] * dxy[:, 1],
+                       jxy[:, None] * dxy[:, 0] + jyy[:, None] * dxy[:, 1]], axis=1)
+        lens = np.stack([np.column_stack([x_ * r2 / r0**2, x_ * r2**2 / r0**4, x_ * r2**3 / r0**6,
+                                          (r2 + 2 * x_ * x_) / r0, 2 * x_ * y_ / r0]),
+                         np.column_stack([y_ * r2 / r0**2, y_ * r2**2 / r0**4, y_ * r2**3 / r0**6,
+                                          2 * x_ * y_ / r0, (r2 + 2 * y_ * y_) / r0])], axis=1)  # (N, 2, 5)
+        xd = x_ * fr + p1 * (r2 + 2 * x_ * x_) + 2 * p2 * x_ * y_
+        yd = y_ * fr + p2 * (r2 + 2 * y_ * y_) + 2 * p1 * x_ * y_
+        sh, ch = np.sin(she), np.cos(she)
+        dshe = np.stack([-scx * ch * yd, -scx * sh * yd], axis=1)[:, :, None]  # d (x1, y1) / d she
+        dd = np.concatenate([dd[:, :, :9], np.zeros_like(dshe), lens], axis=2)  # (N, 2, 15) before the affine step
+        affine = scx * np.array([[1.0, -sh], [0.0, ch]])
+        d1 = np.einsum("ij,njk->nik", affine, dd)
+        d1[:, :, 9:10] = dshe
+        dx, dy = f["pixel_size"]
+        J = np.empty((len(W), 2, 16))
+        J[:, 0, :15], J[:, 1, :15] = d1[:, 0] / dx, -d1[:, 1] / dy
+        J[:, 0, 15], J[:, 1, 15] = 0.0, scx * ch * yd / (dy * x[15])  # v = H/2 - y1 / (dy0 a)
+        return J.reshape(-1, 16)
+
     def camera(self, x: np.ndarray, rms: float) -> OpenPTVCamera:
         f = self.fields(x)
         glass = _glass(self.start.media, rotation_from_angles(f["angles"]))
@@ -137,12 +191,20 @@ class _Problem:
                        glass=tuple(glass), rms=rms)
 
 
-def _solve(fun, x0: np.ndarray, what: str) -> np.ndarray:
+def _cross_matrices(v: np.ndarray) -> np.ndarray:
+    """``[v]x`` of each row of ``v``: shape (N, 3, 3)."""
+    out = np.zeros((len(v), 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return out
+
+
+def _solve(fun, x0: np.ndarray, what: str, jac="2-point") -> np.ndarray:
     """Levenberg-Marquardt (MINPACK) with the tolerances of :func:`~stereocal.baselines.common.least_squares`,
     and room for the finite-difference Jacobian (16 evaluations each) of a strong lens: up to 20,000
     evaluations, where the real sets need at most about 2,000 per stage."""
-    result = scipy.optimize.least_squares(fun, x0, method="lm", x_scale="jac", ftol=1e-14, xtol=1e-14, gtol=1e-14,
-                                          max_nfev=20000)
+    result = scipy.optimize.least_squares(fun, x0, jac=jac, method="lm", x_scale="jac", ftol=1e-14, xtol=1e-14,
+                                          gtol=1e-14, max_nfev=20000)
     if result.status <= 0 or not np.all(np.isfinite(result.x)):
         raise ConvergenceError(f"world/image: {what} did not converge ({result.message})")
     return result.x
@@ -217,8 +279,14 @@ def fit_openptv_camera(world, image, *, image_size, pixel_size=0.01, media: Medi
             full[free] = y
             return problem.residuals(full)
 
+        def jacobian(y, free=free):
+            full = x.copy()
+            full[free] = y
+            return problem.jacobian(full)[:, free]
+
         x = x.copy()
-        x[free] = _solve(residuals, x[free], f"OpenPTV's model ({STAGES[stage][0]} stage)")
+        x[free] = _solve(residuals, x[free], f"OpenPTV's model ({STAGES[stage][0]} stage)",
+                         jac=jacobian if media.is_air else "2-point")
     rms = reprojection_rms(problem.residuals(x).reshape(-1, 2), np.zeros((len(world), 2)))
     return problem.camera(x, rms)
 

@@ -9,7 +9,8 @@ method, lens undistortion for Tsai, OpenCV and the true cameras), plus
 3-D points by correcting every image and triangulating (eq. 9), unless the
 cameras' class reconstructs a rig itself (a classmethod ``reconstruct_rig(cameras,
 pixels, degenerate=...)``: the Soloff polynomial, which has no ideal image, and
-whose ``M`` only starts its triangulation).
+whose ``M`` only starts its triangulation; OpenPTV's ``point_positions`` for
+:class:`~stereocal.openptv.OpenPTVCamera`).
 
 Methods are fitted by name with :func:`fit_method`:
 
@@ -25,11 +26,12 @@ Methods are fitted by name with :func:`fit_method`:
 ``opencv_k1``      ``cv2.calibrateCamera`` with k1 only (a Tsai-like reference)
 ``opencv_tilted``  ``cv2.calibrateCamera`` with the tilted-sensor model
 ``soloff``         the Soloff volume polynomial (proPTV's 19 terms), see :mod:`.baselines.soloff`
+``openptv``        OpenPTV's model, projected by OpenPTV's own code (``optv``), see :mod:`.openptv`
 ``oracle``         the true cameras (synthetic data only): the noise floor
 =================  ============================================================
 
 Each camera is calibrated on the points it sees. Methods that need a proper
-rotation (Tsai, OpenCV) cannot represent a world frame that is left-handed
+rotation (Tsai, OpenCV, OpenPTV) cannot represent a world frame that is left-handed
 relative to the image; for them such a frame is mirrored (Z to -Z) before the
 fit and mapped back after it (:class:`MirroredCamera`), and the model's
 ``notes`` say so.
@@ -47,12 +49,14 @@ from .camera import Camera, project
 from .correction import PaperCamera, PaperOptions, central_points
 from .errors import InputError, StereocalError
 from .linear import fit_dlt, left_handed
+from .openptv import OpenPTVCamera, fit_openptv_camera
 from .sweep import OrderSelection, fit_paper_rig
 from .triangulation import triangulate
 from .validation import as_image_sizes, as_matrix, as_points
 
 __all__ = ["CameraModel", "LinearCamera", "MirroredCamera", "RigModel", "fit_method", "method_fitter",
-           "camera_from_dict", "METHOD_NAMES", "IMPROVED_DEFAULTS", "RADIAL_DEFAULTS", "ROTATION_METHODS"]
+           "corrected_triangulation", "camera_from_dict", "METHOD_NAMES", "IMPROVED_DEFAULTS", "RADIAL_DEFAULTS",
+           "ROTATION_METHODS"]
 
 
 class CameraModel(Protocol):
@@ -111,6 +115,16 @@ class MirroredCamera:
     def project(self, world) -> np.ndarray:
         return self.inner.project(as_points(world, "world", 3) * self._flip)
 
+    @staticmethod
+    def reconstruct_rig(cameras, pixels, *, degenerate: str = "raise") -> np.ndarray:
+        """The inner cameras' own rig reconstruction (``reconstruct_rig`` of their class) in the mirrored
+        frame, mapped back; without one, each image corrected and eq. (9), as for any rig."""
+        kinds = {type(c.inner) for c in cameras}
+        own = getattr(kinds.pop(), "reconstruct_rig", None) if len(kinds) == 1 else None
+        if own is None or len({c.axis for c in cameras}) != 1:
+            return corrected_triangulation(cameras, pixels, degenerate=degenerate)
+        return own([c.inner for c in cameras], pixels, degenerate=degenerate) * cameras[0]._flip
+
     def to_dict(self) -> dict:
         return {"model": "mirrored", "mirrored_axis": "XYZ"[self.axis], "M": self.M.tolist(),
                 "inner": self.inner.to_dict()}
@@ -141,6 +155,8 @@ def camera_from_dict(d: dict):
             return baselines.SoloffCamera.from_dict(d)
         if str(kind).startswith("opencv"):
             return baselines.OpenCVCamera.from_dict(d)
+        if kind == "openptv":
+            return OpenPTVCamera.from_dict(d)
         if kind == "camera":
             return Camera.from_dict(d)
     except StereocalError:
@@ -148,6 +164,22 @@ def camera_from_dict(d: dict):
     except (KeyError, TypeError, ValueError, OverflowError, AttributeError, IndexError) as exc:
         raise InputError(f"camera ({kind}): missing or malformed field ({exc.__class__.__name__}: {exc})") from None
     raise InputError(f"camera: unknown model {str(kind)[:40]!r}")
+
+
+def corrected_triangulation(cameras, pixels, *, degenerate: str = "raise") -> np.ndarray:
+    """3-D points of every camera's pixels (NaN: not seen): each image corrected (``correct``), then eq. (9)."""
+    corrected = []
+    for cam, uv in zip(cameras, pixels):
+        uv = np.asarray(uv, dtype=float)
+        seen = ~np.isnan(uv).any(axis=1)
+        out = np.full(uv.shape, np.nan)
+        if seen.any():
+            with np.errstate(over="ignore", invalid="ignore"):
+                out[seen] = cam.correct(uv[seen])
+        if degenerate == "nan":
+            out[~np.isfinite(out).all(axis=1)] = np.nan
+        corrected.append(out)
+    return triangulate([c.M for c in cameras], corrected, degenerate=degenerate)
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,20 +238,9 @@ class RigModel:
             raise InputError(f"pixels: {len(pixels)} pixel arrays for {len(self.cameras)} cameras")
         kinds = {type(c) for c in self.cameras}
         own = getattr(kinds.pop(), "reconstruct_rig", None) if len(kinds) == 1 else None
-        if own is not None:  # a model that triangulates itself (the Soloff polynomial)
+        if own is not None:  # a model that reconstructs a rig itself (Soloff's polynomial, OpenPTV's point_positions)
             return own(self.cameras, [np.asarray(uv, dtype=float) for uv in pixels], degenerate=degenerate)
-        corrected = []
-        for cam, uv in zip(self.cameras, pixels):
-            uv = np.asarray(uv, dtype=float)
-            seen = ~np.isnan(uv).any(axis=1)
-            out = np.full(uv.shape, np.nan)
-            if seen.any():
-                with np.errstate(over="ignore", invalid="ignore"):
-                    out[seen] = cam.correct(uv[seen])
-            if degenerate == "nan":
-                out[~np.isfinite(out).all(axis=1)] = np.nan
-            corrected.append(out)
-        return triangulate([c.M for c in self.cameras], corrected, degenerate=degenerate)
+        return corrected_triangulation(self.cameras, pixels, degenerate=degenerate)
 
     def reconstruct_points(self, points) -> np.ndarray:
         return self.reconstruct(*points.pixels)
@@ -246,7 +267,7 @@ def fit_linear_camera(world, image, *, image_size=None, formulation: str = "norm
 
 
 #: Methods whose lens model needs a proper rotation (a right-handed world frame).
-ROTATION_METHODS = ("tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted")
+ROTATION_METHODS = ("tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted", "openptv")
 
 
 def _per_camera(fit_camera: Callable, *, rotation: bool) -> Callable:
@@ -317,11 +338,12 @@ def _registry() -> dict[str, Callable]:
         "opencv_k1": _per_camera(lambda w, i, **kw: opencv(w, i, model="k1", **kw), rotation=True),
         "opencv_tilted": _per_camera(lambda w, i, **kw: opencv(w, i, model="tilted", **kw), rotation=True),
         "soloff": _per_camera(baselines.fit_soloff_camera, rotation=False),
+        "openptv": _per_camera(fit_openptv_camera, rotation=True),
     }
 
 
 METHOD_NAMES = ("linear", "paper", "improved", "radial", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted",
-                "soloff", "oracle")
+                "soloff", "openptv", "oracle")
 
 
 def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigModel:
@@ -341,7 +363,8 @@ def fit_method(name: str, points, *, image_size, truth=None, **options) -> RigMo
         Passed to the method's fitter. For ``paper`` and ``improved``: ``orders``
         (fixed, ``(P_1, Q_1, ..., P_C, Q_C)``), the fields of
         :class:`~stereocal.correction.PaperOptions` and of
-        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``formulation`` and ``n_central``.
+        :class:`~stereocal.sweep.OrderSelection`; for ``linear``: ``formulation`` and ``n_central``; for
+        ``openptv``: ``pixel_size`` (mm) and ``media`` (:class:`~stereocal.openptv.Media`).
     """
     if name == "oracle":
         if truth is None or not all(isinstance(c, Camera) for c in truth) or len(truth) != points.n_cameras:

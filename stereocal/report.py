@@ -32,17 +32,20 @@ __all__ = ["FORMAT", "DEFAULT_METHODS", "OPTIONAL_METHODS", "FIT_COST", "calibra
 FORMAT = "stereocal-calibration/1"
 DEFAULT_METHODS = ("linear", "paper", "tsai", "opencv")
 #: Accepted besides the defaults (slower, or for special lenses).
-OPTIONAL_METHODS = ("improved", "radial", "tsai_full", "opencv_k1", "opencv_tilted", "soloff")
+OPTIONAL_METHODS = ("improved", "radial", "tsai_full", "opencv_k1", "opencv_tilted", "soloff", "openptv")
 #: Relative cost of one fit of each method (measured on the study's sets), by which a progress bar
 #: weighs its steps: the cheap linear fits come first and would make an unweighted bar's estimate far off.
 FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "radial": 30, "tsai": 6, "tsai_full": 20, "opencv": 25, "opencv_k1": 15,
-            "opencv_tilted": 35, "soloff": 2}
+            "opencv_tilted": 35, "soloff": 2, "openptv": 25}
 #: Methods whose results depend on where the world origin lies (m34 = 1, eq. 5), and the origin's distance from the
 #: calibration points (in target sizes, :func:`origin_distance`) beyond which the report warns: on the study's rig
 #: the paper's held-out error grows by 17 % at 0.25, 42 % at 0.5, 2.1 times at 1 and 16 times at 3 (4 seeds; the
 #: improved variant's by 2 % at 1, 16 % at 10, 2.1 times at 100).
 ORIGIN_DEPENDENT = ("paper", "improved")
 FAR_ORIGIN = 0.5
+#: Why OpenPTV's model may end above the DLT: optv 0.3.2's scale multiplies both sensor axes.
+_OPENPTV_ASPECT = ("optv 0.3.2's model has no aspect ratio of its own: with the nominal square pixels it holds only "
+                   "cameras with fy/fx = cos(shear), and no tilted sensor or view through a window")
 #: In-sample RMS above the DLT's by more than this (relative) is flagged.
 _WORSE_THAN_DLT = 1e-6
 
@@ -119,6 +122,7 @@ def _flags(name: str, entry: dict, diagnostics: list[dict], model: RigModel, poi
                "points only (too few or too clustered, or a gross error among them)" if name in ("paper", "improved")
                else "a perspective over the volume that a cubic polynomial cannot follow, or terms the target does "
                "not determine" if name == "soloff"
+               else _OPENPTV_ASPECT if name == "openptv"
                else "a tilted sensor or a view through a window, which this lens model cannot represent")
         flags.append(f"camera {d['camera']}: in-sample reprojection RMS {rms:.3f} px is larger than the linear "
                      f"DLT's {d['rms_px']:.3f} px; the DLT's skew angle is {d['skew_deg']:.3f} deg ({why})")

@@ -56,7 +56,7 @@ from .validation import as_image_sizes, as_matrix, as_points
 
 __all__ = ["CameraModel", "LinearCamera", "MirroredCamera", "RigModel", "fit_method", "method_fitter",
            "corrected_triangulation", "camera_from_dict", "METHOD_NAMES", "IMPROVED_DEFAULTS", "RADIAL_DEFAULTS",
-           "ROTATION_METHODS"]
+           "OPENPTV_DEFAULTS", "ROTATION_METHODS"]
 
 
 class CameraModel(Protocol):
@@ -305,6 +305,12 @@ IMPROVED_DEFAULTS = {"candidate_orders": (4, 5, 6), "candidate_n_central": (21, 
 #: step 3 (so nothing depends on where the world origin lies), orders up to 6 by cross-validation per camera.
 RADIAL_DEFAULTS = {"first_step": "radial", "formulation": "normalized", "candidate_orders": (2, 3, 4, 5, 6),
                    "scope": "per-camera", "min_points_per_term": 2.0}
+#: The openptv method's options: the pixel height fitted with the nominal pitch's width held
+#: (:func:`~stereocal.openptv.fit_openptv_camera`'s ``fit_pixel_aspect``): calibrate has no pitch to
+#: give, and optv 0.3.2 has no aspect ratio of its own (myptv's three cameras, in-sample: 0.24, 0.63,
+#: 0.79 px with square pixels, above the DLT's 0.23, 0.50, 0.54; 0.21, 0.49, 0.52 with it, OpenCV's
+#: 0.22, 0.49, 0.52).
+OPENPTV_DEFAULTS = {"fit_pixel_aspect": True}
 _DEFAULTS = {"improved": IMPROVED_DEFAULTS, "radial": RADIAL_DEFAULTS}
 
 _PAPER_OPTIONS = {f.name for f in fields(PaperOptions)}
@@ -338,7 +344,8 @@ def _registry() -> dict[str, Callable]:
         "opencv_k1": _per_camera(lambda w, i, **kw: opencv(w, i, model="k1", **kw), rotation=True),
         "opencv_tilted": _per_camera(lambda w, i, **kw: opencv(w, i, model="tilted", **kw), rotation=True),
         "soloff": _per_camera(baselines.fit_soloff_camera, rotation=False),
-        "openptv": _per_camera(fit_openptv_camera, rotation=True),
+        "openptv": _per_camera(lambda w, i, **kw: fit_openptv_camera(w, i, **{**OPENPTV_DEFAULTS, **kw}),
+                               rotation=True),
     }
 
 

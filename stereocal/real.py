@@ -124,7 +124,7 @@ def level_splits(points, *, axis: int = 2) -> list[tuple[float, np.ndarray, np.n
 
 
 #: Every method of the study that runs on real data (no oracle: the truth is unknown).
-REAL_METHODS = ("linear", "paper", "improved", "radial", "soloff", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted")
+REAL_METHODS = ("linear", "paper", "improved", "radial", "soloff", "openptv", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted")
 
 
 def dataset_table(keys=None) -> pd.DataFrame:

@@ -43,9 +43,8 @@ FIT_COST = {"linear": 1, "paper": 25, "improved": 60, "radial": 30, "tsai": 6, "
 #: improved variant's by 2 % at 1, 16 % at 10, 2.1 times at 100).
 ORIGIN_DEPENDENT = ("paper", "improved")
 FAR_ORIGIN = 0.5
-#: Why OpenPTV's model may end above the DLT: optv 0.3.2's scale multiplies both sensor axes.
-_OPENPTV_ASPECT = ("optv 0.3.2's model has no aspect ratio of its own: with the nominal square pixels it holds only "
-                   "cameras with fy/fx = cos(shear), and no tilted sensor or view through a window")
+#: Why OpenPTV's model may end above the DLT (its pixel height is fitted: the aspect is not the cause).
+_OPENPTV_ASPECT = ("a tilted sensor or a view through a window, or a lens beyond k1-k3 and decentering, which OpenPTV's model cannot represent")
 #: In-sample RMS above the DLT's by more than this (relative) is flagged.
 _WORSE_THAN_DLT = 1e-6
 

@@ -25,7 +25,7 @@ from stereocal.numeric import CHI2_95, mahalanobis_squared
 from stereocal.scene import Scenario, generate
 from stereocal.uncertainty import point_covariances, rig_uncertainties
 
-INVARIANT = ("linear", "radial", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted", "soloff")
+INVARIANT = ("linear", "radial", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted", "soloff", "openptv")
 PROPAGATED = ("linear", "radial")
 RTOL = 1e-6
 

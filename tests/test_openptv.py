@@ -566,7 +566,12 @@ def test_fit_refuses_too_few_points(views):
         fit_openptv_camera(world, uv, image_size=SIZE, pixel_size=-1.0)
 
 
-def test_a_camera_openptv_cannot_hold_is_flagged(tmp_path, views, capsys):
+def test_calibrate_fits_the_pixel_height_and_flags_a_camera_it_cannot_hold(tmp_path, views, capsys, monkeypatch):
+    """calibrate gives no pitch, so its openptv fits the pixel height: a camera with pixels 5 % taller
+    is held exactly; with the square nominal pixels (optv 0.3.2 has no aspect ratio of its own) the
+    same camera ends above the DLT and is flagged."""
+    import stereocal.methods as methods
+
     world, _ = views
     stretched = OpenPTVCamera(**{**TRUE, "radial": (0.0,) * 3, "decentering": (0.0, 0.0)}, image_size=SIZE,
                               pixel_size=(PIX, PIX * 1.05))
@@ -574,11 +579,16 @@ def test_a_camera_openptv_cannot_hold_is_flagged(tmp_path, views, capsys):
     inside = ((uv > 0) & (uv < np.subtract(SIZE, 1))).all(axis=1)
     csv, out = tmp_path / "one.csv", tmp_path / "one.json"
     write_points_csv(csv, MultiViewPoints(world[inside], uv[inside]))
-    assert main(["calibrate", str(csv), "--image-size", *map(str, SIZE), "--methods", "linear,openptv",
-                 "--repeats", "1", "--json", str(out)]) == 0
+    args = ["calibrate", str(csv), "--image-size", *map(str, SIZE), "--methods", "linear,openptv", "--repeats", "1",
+            "--json", str(out)]
+    assert main(args) == 0
+    entry = json.loads(out.read_text())["methods"]["openptv"]
+    assert not entry["flags"] and entry["calibration"]["cameras"][0]["rms"] < 1e-6
+    monkeypatch.setattr(methods, "OPENPTV_DEFAULTS", {})
+    assert main(args) == 0
     capsys.readouterr()
     flags = json.loads(out.read_text())["methods"]["openptv"]["flags"]
-    assert len(flags) == 1 and "no aspect ratio of its own" in flags[0]
+    assert len(flags) == 1 and "OpenPTV's model cannot represent" in flags[0]
 
 
 def test_huge_or_binary_files_are_refused(tmp_path):

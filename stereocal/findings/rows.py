@@ -140,8 +140,8 @@ def _radial_rows() -> list[RowSpec]:
         ("centre_error_refit", "camera-centre error of the radial method's refitted M (mm, mean of both cameras)"))]
     rows.append(RowSpec("radial first step", "lens-1", "improved", None, "centre_error_refit",
                         what="camera-centre error of the improved variant's M (mm, mean of both cameras)"))
-    rows += _ratio_rows("field's tools", "lens-1", [("soloff", "paper"), ("soloff", "improved"), ("soloff", "opencv"),
-                                                    ("soloff", "oracle")])
+    rows += _ratio_rows("field's tools", "lens-1", [(m, b) for m in FIELD_METHODS
+                                                    for b in ("paper", "improved", "opencv", "oracle")])
     return rows
 
 

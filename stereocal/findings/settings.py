@@ -33,6 +33,7 @@ METHODS = {
     "improved": ("improved", {}),
     "radial": ("radial", {}),
     "soloff": ("soloff", {}),
+    "openptv": ("openptv", {}),
     "tsai": ("tsai", {}),
     "opencv": ("opencv", {}),
     "oracle": ("oracle", {}),
@@ -80,7 +81,7 @@ class RealSetting:
 
 
 #: The field's own tools judged on every real set (issue 29): the Soloff volume polynomial (and OpenPTV).
-FIELD_METHODS = ("soloff",)
+FIELD_METHODS = ("soloff", "openptv")
 LENSES = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 NOISES = (0.0, 0.1, 0.5, 1.0)
 OFF_FACES = (10.0, 20.0, 40.0)
@@ -97,7 +98,7 @@ def _synthetic() -> dict:
     add(SyntheticSetting("fig4", _FIG4, n_test=21))
     add(SyntheticSetting("fig4-typical", _FIG4, lens=0.2, n_test=21))
     for lens in LENSES:
-        extra = ("paper_iterated", "paper_n50", "paper_n100", "paper_n200", "paper_all", "soloff") if lens == 1.0 else ()
+        extra = ("paper_iterated", "paper_n50", "paper_n100", "paper_n200", "paper_all", "soloff", "openptv") if lens == 1.0 else ()
         add(SyntheticSetting(f"lens-{lens:g}", _FIG4 + extra, lens=lens, mechanism=lens == 1.0))
     for noise in NOISES:
         add(SyntheticSetting(f"noise-{noise:g}", _CORE, noise=noise))

@@ -115,7 +115,8 @@ def _add_transfer(sub) -> None:
     exp.add_argument("--method", required=True, help="which method's calibration to write")
     exp.add_argument("--format", required=True, choices=FORMATS, help="the peer's format")
     exp.add_argument("--out", required=True, metavar="DIR", help="folder for the files (created if missing)")
-    exp.add_argument("--pixel-size", type=_positive_float, metavar="MM", help="pixel pitch in mm (openptv)")
+    exp.add_argument("--pixel-size", type=_positive_float, nargs="+", metavar="MM",
+                     help="pixel width (and height) in mm (openptv; one number: the height the cameras need)")
     imp = sub.add_parser("import", help="read a peer's camera files into a calibration JSON for reconstruct")
     imp.add_argument("files", nargs="+", help="the camera files, in camera order (opencv: one .yml per camera; "
                                               "soloff: soloff_c<k>x.txt, soloff_c<k>y.txt and soloff_volume.txt)")
@@ -123,7 +124,8 @@ def _add_transfer(sub) -> None:
     imp.add_argument("--out", required=True, metavar="CALIB.json", help="output calibration JSON")
     imp.add_argument("--image-size", nargs=2, type=_positive_int, metavar=("W", "H"),
                      help="image width and height in pixels (soloff, openptv; OpenCV's files carry theirs)")
-    imp.add_argument("--pixel-size", type=_positive_float, metavar="MM", help="pixel pitch in mm (openptv)")
+    imp.add_argument("--pixel-size", type=_positive_float, nargs="+", metavar="MM",
+                     help="pixel width and height in mm, as ptv.par's pix_x pix_y (openptv; one number: square)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -302,6 +304,9 @@ def _export(args) -> int:
     model = saved.model(args.method)
     if args.pixel_size is not None and args.format != "openptv":
         raise StereocalError(f"--pixel-size: only OpenPTV's files have a pixel size, not {args.format}'s")
+    if args.pixel_size is not None and len(args.pixel_size) > 2:
+        raise StereocalError(f"--pixel-size: expected the pixel width and at most its height, got "
+                             f"{len(args.pixel_size)} numbers")
     check_output_folder(args.out, output_names(args.format, len(model.cameras)), inputs=[args.calibration])
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
@@ -318,6 +323,9 @@ def _import(args) -> int:
         raise StereocalError("--image-size: OpenCV's files give their image size (image_width, image_height)")
     if args.pixel_size is not None and args.format != "openptv":
         raise StereocalError(f"--pixel-size: only OpenPTV's files have a pixel size, not {args.format}'s")
+    if args.pixel_size is not None and len(args.pixel_size) > 2:
+        raise StereocalError(f"--pixel-size: expected the pixel width and at most its height, got "
+                             f"{len(args.pixel_size)} numbers")
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         result, lines = import_calibration(args.format, args.files, image_size=args.image_size,

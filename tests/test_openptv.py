@@ -14,6 +14,7 @@ import sys
 import textwrap
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from stereocal.camera import project as project_pinhole
@@ -598,3 +599,64 @@ def test_huge_or_binary_files_are_refused(tmp_path):
     for path, what in ((big, "larger than"), (binary, "cannot read it")):
         with pytest.raises(DataFileError, match=what):
             read_openptv(path, None, image_size=SIZE, pixel_size=PIX)
+
+
+# ---- export / import through the command line -----------------------------------------------------
+
+def test_export_is_read_and_projected_by_liboptv_and_imports_back(tmp_path, capsys):
+    """calibrate's openptv on an exact OpenPTV rig whose pixels are 3 % taller, exported with one
+    pitch (the width): ptv.par gets the height both cameras need, liboptv's own readers and
+    projection give back the study's pixels, and import + reconstruct give back the points."""
+    poses = [((300.0, -100.0, 1500.0), (0.07, 0.2, 0.1)), ((-300.0, 100.0, 1500.0), (-0.07, -0.2, -0.1))]
+    cams = [OpenPTVCamera(**{**TRUE, "position": p, "angles": a}, image_size=SIZE, pixel_size=(PIX, PIX * 1.03))
+            for p, a in poses]
+    world = target(200.0, 50.0, (-150.0, -50.0, 50.0, 150.0))
+    pixels = [cam.project(world) for cam in cams]
+    keep = np.all([((p > 0) & (p < np.subtract(SIZE, 1))).all(axis=1) for p in pixels], axis=0)
+    world, pixels = world[keep], [p[keep] for p in pixels]
+    csv, cal, folder = tmp_path / "rig.csv", tmp_path / "cal.json", tmp_path / "ptv"
+    write_points_csv(csv, MultiViewPoints(world, *pixels))
+    size = [*map(str, SIZE)]
+    assert main(["calibrate", str(csv), "--image-size", *size, "--methods", "openptv", "--repeats", "1",
+                 "--json", str(cal)]) == 0
+    assert main(["export", str(cal), "--method", "openptv", "--format", "openptv", "--pixel-size", "0.005",
+                 "--out", str(folder)]) == 0
+    text = capsys.readouterr().out
+    assert "geometric mean" not in text and "0.005 x 0.00515 mm" in text
+    cpar = ControlParams(2)
+    cpar.read_control_par(str(folder / "ptv.par"))
+    assert np.allclose(cpar.get_pixel_size(), (0.005, 0.005 * 1.03), rtol=1e-9)
+    for k in range(2):
+        theirs = optv_calibration.Calibration()
+        theirs.from_file(str(folder / f"cam{k + 1}.ori"), str(folder / f"cam{k + 1}.addpar"))
+        uv = convert_arr_metric_to_pixel(image_coordinates(world, theirs, cpar.get_multimedia_params()), cpar) - 0.5
+        assert np.abs(uv - pixels[k]).max() < 1e-5
+    back = tmp_path / "back.json"
+    files = [str(folder / f"cam{k}.{ext}") for k in (1, 2) for ext in ("ori", "addpar")]
+    assert main(["import", "--format", "openptv", *files, "--image-size", *size, "--pixel-size", "0.005",
+                 "0.00515", "--out", str(back)]) == 0
+    xyz = tmp_path / "xyz.csv"
+    assert main(["reconstruct", str(back), str(csv), "--method", "openptv", "--out", str(xyz)]) == 0
+    table = pd.read_csv(xyz)
+    assert np.abs(table[["X", "Y", "Z"]].to_numpy() - world).max() < 1e-4
+    assert main(["import", "--format", "openptv", *files, "--image-size", *size, "--pixel-size", "1", "2", "3",
+                 "--out", str(back)]) == 2
+    assert "at most its height" in capsys.readouterr().err
+
+
+def test_export_of_cameras_needing_different_heights_says_so(tmp_path, capsys):
+    cams, world, pixels = _rig()
+    stretched = OpenPTVCamera(**{**TRUE, "position": (-300.0, 100.0, 1500.0), "angles": (-0.07, -0.2, -0.1)},
+                              image_size=SIZE, pixel_size=(PIX, PIX * 1.02))
+    pixels = [pixels[0], stretched.project(world)]
+    csv, cal = tmp_path / "rig.csv", tmp_path / "cal.json"
+    write_points_csv(csv, MultiViewPoints(world, *pixels))
+    assert main(["calibrate", str(csv), "--image-size", *map(str, SIZE), "--methods", "openptv", "--repeats", "1",
+                 "--json", str(cal)]) == 0
+    assert main(["export", str(cal), "--method", "openptv", "--format", "openptv", "--pixel-size", "0.01",
+                 "--out", str(tmp_path / "ptv")]) == 0
+    text = capsys.readouterr().out
+    assert "pixel heights 0.01, 0.0102 mm" in text and "geometric mean 0.0100995" in text
+    deviations = [float(line.split("largest deviation ")[1].split()[0]) for line in text.splitlines()
+                  if "largest deviation" in line]
+    assert len(deviations) == 2 and min(deviations) > 0.1

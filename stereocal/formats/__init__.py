@@ -177,19 +177,33 @@ def _openptv_module():
 
 # ---- OpenPTV dispatch spot (issue 29: wired and tested by the lead after merging the openptv branch) ----
 def _export_openptv(saved, model, name: str, folder: Path, *, pixel_size, media=None) -> list[str]:
+    """OpenPTV's files of a rig. ``ptv.par`` holds one pixel size for every camera and optv 0.3.2 no
+    aspect ratio of its own, so the cameras share one pixel height: the one given, or (one number, the
+    width) the geometric mean of the heights the cameras need, each fitted (said when they differ)."""
     openptv = _openptv_module()
     sizes = _need(saved.image_sizes, "image size per camera", saved.source)
     if pixel_size is None:
         raise InputError("--pixel-size: OpenPTV's files need the pixel pitch (mm)")
-    names, lines = output_names("openptv", len(model.cameras)), []
+    pitch, lines = np.ravel(np.asarray(pixel_size, dtype=float)), []
+    if pitch.size == 1:
+        needed = [openptv.openptv_from_model(cam, image_size=size, pixel_size=float(pitch[0]), world_box=saved.world_box,
+                                             fit_pixel_aspect=True)[0].pixel_size[1]
+                  for cam, size in zip(model.cameras, sizes)]
+        height = float(np.exp(np.mean(np.log(needed))))
+        pitch = np.array([pitch[0], height])
+        if max(abs(h / height - 1) for h in needed) > 1e-9:
+            lines.append("ptv.par holds one pixel size for every camera, and optv 0.3.2's model has no aspect "
+                         f"ratio of its own: the cameras need pixel heights {', '.join(f'{h:.6g}' for h in needed)} "
+                         f"mm, written as their geometric mean {height:.6g} mm (the deviations below include it)")
+    names = output_names("openptv", len(model.cameras))
     for k, (cam, size) in enumerate(zip(model.cameras, sizes)):
-        ptv_cam, deviation = openptv.openptv_from_model(cam, image_size=size, pixel_size=pixel_size,
+        ptv_cam, deviation = openptv.openptv_from_model(cam, image_size=size, pixel_size=tuple(pitch),
                                                         world_box=saved.world_box)
         openptv.write_openptv(ptv_cam, folder / names[2 * k], folder / names[2 * k + 1])
         lines.append(f"{names[2 * k]}, {names[2 * k + 1]}: camera {saved.names[k] or 1}, largest deviation "
                      f"{deviation:.3g} px")
-    openptv.write_ptv_par(folder / "ptv.par", sizes, pixel_size, media)
-    return lines + ["ptv.par: image and pixel size, media"]
+    openptv.write_ptv_par(folder / "ptv.par", sizes, tuple(pitch), media)
+    return lines + [f"ptv.par: image size, pixel size {pitch[0]:.6g} x {pitch[1]:.6g} mm, media"]
 
 
 def _import_openptv(files, *, image_size, pixel_size) -> tuple[list, list]:

@@ -304,7 +304,8 @@ def _in_image(uv: np.ndarray, size) -> np.ndarray:
     return np.isfinite(uv).all(axis=1) & (uv >= -0.5).all(axis=1) & (uv <= np.subtract(size, 0.5)).all(axis=1)
 
 
-def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, media: Media | None = None):
+def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, media: Media | None = None,
+                       fit_pixel_aspect: bool = False):
     """A camera of another method in OpenPTV's model, and the largest deviation of its projection (px).
 
     Parameters
@@ -316,6 +317,8 @@ def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, 
         The pitch OpenPTV's files will use (mm).
     world_box : array_like, shape (2, 3)
         The lowest and highest corner of the calibrated volume (world units).
+    fit_pixel_aspect : bool
+        Fit the pixel height too (``pixel_size`` gives the width): the height this camera needs.
 
     Returns
     -------
@@ -350,8 +353,10 @@ def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, 
     if not hasattr(camera_model, "M"):
         raise InputError(f"camera: a {type(camera_model).__name__} has no projection matrix; OpenPTV's model "
                          "is a pinhole camera with a lens")
-    if isinstance(camera_model, OpenPTVCamera) and (camera_model.pixel_size, camera_model.media) == (
-            as_pixel_pitch(pixel_size), media) and camera_model.image_size == check_image_size(image_size):
+    pitch = as_pixel_pitch(pixel_size)
+    if isinstance(camera_model, OpenPTVCamera) and camera_model.media == media and \
+            camera_model.image_size == check_image_size(image_size) and (
+            camera_model.pixel_size == pitch or (fit_pixel_aspect and camera_model.pixel_size[0] == pitch[0])):
         return camera_model, 0.0
     project = getattr(camera_model, "project", None)
     if project is None:
@@ -377,6 +382,6 @@ def openptv_from_model(camera_model, *, image_size, pixel_size=0.01, world_box, 
     if deviation > 1e-6:
         fit_inside = inside[: len(fit_grid)]
         candidate = fit_openptv_camera(fit_grid[fit_inside], target[: len(fit_grid)][fit_inside], image_size=size,
-                                       pixel_size=pixel_size, media=media)
+                                       pixel_size=pixel_size, media=media, fit_pixel_aspect=fit_pixel_aspect)
         deviation = float(np.linalg.norm(candidate.project(grid[inside]) - target[inside], axis=1).max())
     return candidate, deviation

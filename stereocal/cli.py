@@ -291,6 +291,7 @@ def _reconstruct(args) -> int:
               if outside is not None and outside.any() else "")
            + (f"; input column(s) renamed: {', '.join(renamed)}" if renamed else "")
            + _undetermined_terms(saved.names, model)
+           + _far_origin(args.method, saved.world_box)
            + ("" if result.get("covariance") is not None else
               f"; {args.method} has no propagated uncertainty: the covariance columns are empty"))
     return 0
@@ -335,6 +336,22 @@ def _import(args) -> int:
     _print("\n".join([f"{len(lines)} camera(s) imported from {args.format} files to {args.out} (method "
                        f"{args.format}):"] + [f"  {x}" for x in lines]))
     return 0
+
+
+def _far_origin(method: str, box) -> str:
+    """What ``reconstruct`` says of a method that fixes m34 = 1 when the calibration's origin lies far from
+    its points (the centre of their box, in box diagonals: calibrate's ``origin_distance`` up to the centre)."""
+    from .report import FAR_ORIGIN, ORIGIN_DEPENDENT
+
+    if method not in ORIGIN_DEPENDENT or box is None:
+        return ""
+    box = np.asarray(box, dtype=float)
+    distance = float(np.linalg.norm(box.mean(axis=0)) / np.linalg.norm(box[1] - box[0]))
+    if not distance > FAR_ORIGIN:
+        return ""
+    return (f"; the calibration's world origin lies {distance:.3g} target sizes from its points: {method} fixes "
+            "m34 = 1 (eq. 5), so these points and their error bars depend on where it lies (move the origin into "
+            "the target, or use radial)")
 
 
 def _undetermined_terms(names, model) -> str:

@@ -28,6 +28,8 @@ from stereocal.uncertainty import point_covariances, rig_uncertainties
 INVARIANT = ("linear", "radial", "tsai", "tsai_full", "opencv", "opencv_k1", "opencv_tilted", "soloff", "openptv")
 PROPAGATED = ("linear", "radial")
 RTOL = 1e-6
+#: Through the command line (paper last: its reconstruct is warned of a far origin).
+CLI_METHODS = ("linear", "radial", "tsai", "opencv", "soloff", "openptv", "paper")
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +90,7 @@ def _calibrate_json(tmp_path, cal, test, name):
     write_points_csv(cal_csv, cal, decimals=12)
     write_points_csv(test_csv, test, decimals=12)
     subprocess.run([sys.executable, "-m", "stereocal", "calibrate", str(cal_csv), "--image-size", "3026", "2166",
-                    "--test", str(test_csv), "--methods", "linear,radial,tsai,opencv", "--pixel-sigma", "0.3",
+                    "--test", str(test_csv), "--methods", ",".join(CLI_METHODS), "--pixel-sigma", "0.3",
                     "--json", str(out), "--quiet"], check=True, capture_output=True)
     return json.loads(out.read_text())
 
@@ -102,12 +104,22 @@ def test_georeferenced_metres_through_the_command_line(rig, tmp_path):
     mm = _calibrate_json(tmp_path, cal, test, "mm")
     metres = _calibrate_json(tmp_path, cal.with_world(cal.world / 1000 + offset),
                              test.with_world(test.world / 1000 + offset), "m")
-    for method in ("linear", "radial", "tsai", "opencv"):
+    for method in CLI_METHODS[:-1]:
         a, b = mm["methods"][method]["test"], metres["methods"][method]["test"]
         for key in ("mean", "median", "rms", "max"):
             assert b[key] * 1000 == pytest.approx(a[key], rel=1e-3), (method, key)
         if "coverage95" in a:
             assert b["coverage95"] == a["coverage95"]
+    obs = tmp_path / "m_test.csv"
+    for method, warned in (("paper", True), ("radial", False)):
+        done = subprocess.run([sys.executable, "-m", "stereocal", "reconstruct", str(tmp_path / "m.json"), str(obs),
+                               "--method", method, "--out", str(tmp_path / f"{method}.csv")],
+                              capture_output=True, text=True, check=True)
+        assert ("target sizes from its points: paper fixes m34 = 1" in done.stdout) == warned, done.stdout
+    done = subprocess.run([sys.executable, "-m", "stereocal", "reconstruct", str(tmp_path / "mm.json"),
+                           str(tmp_path / "mm_test.csv"), "--method", "paper", "--out", str(tmp_path / "near.csv")],
+                          capture_output=True, text=True, check=True)
+    assert "m34 = 1" not in done.stdout  # the study's frame: 0.34 target sizes
 
 
 def test_report_says_how_far_the_origin_lies(rig):

@@ -85,7 +85,10 @@ def test_the_real_runs_are_what_calibrate_computes(runs):
     fresh = pd.DataFrame(points)
     committed = runs["points"][runs["points"]["setting"] == "real-bailus"]
     merged = fresh.merge(committed, on=["setting", "point", "method"], suffixes=("", "_committed"))
-    assert len(merged) == len(committed) == 26 * 8
+    from stereocal.real import REAL_METHODS
+
+    assert set(committed["method"]) == set(REAL_METHODS)  # every method of the study ran on the 26 corners
+    assert len(merged) == len(committed) == 26 * len(REAL_METHODS)
     assert np.allclose(merged["value"], merged["value_committed"], rtol=1e-6)
 
 

@@ -67,9 +67,12 @@ CONCLUSIONS: dict[str, list[str]] = {
         "{r:real-bailus_dense:radial/paper}, MyPTV {r:real-myptv:radial/paper}, Heikkila {r:real-heikkila:radial/paper}; "
         "the Soloff volume polynomial against it: bailus_dense {r:real-bailus_dense:soloff/paper}, MyPTV "
         "{r:real-myptv:soloff/paper} ({v:real-myptv:soloff/paper|" + _SHORT + "}), Heikkila "
-        "{r:real-heikkila:soloff/paper}.",
+        "{r:real-heikkila:soloff/paper}; OpenPTV's camera against OpenCV: bailus {r:real-bailus:openptv/opencv}, "
+        "bailus_dense {r:real-bailus_dense:openptv/opencv}, MyPTV {r:real-myptv:openptv/opencv} "
+        "({v:real-myptv:openptv/opencv|" + _SHORT + "}), Heikkila {r:real-heikkila:openptv/opencv}.",
         "- Tested on MyPTV's top level, outside the image region the two deeper levels cover, the paper's polynomial "
-        "extrapolates: {r:split-myptv_top:paper/linear;.0f} times the linear model's RMS. At the bailus border it is "
+        "extrapolates: {r:split-myptv_top:paper/linear;.0f} times the linear model's RMS, and the radial first step's "
+        "(orders up to 6) {r:split-myptv_top:radial/linear;.0f} times. At the bailus border it is "
         "{v:split-bailus_border:paper/opencv|" + _BETTER + "} OpenCV "
         "({r:split-bailus_border:paper/opencv}).",
     ],

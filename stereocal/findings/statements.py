@@ -43,8 +43,12 @@ STATEMENTS: list[tuple[str, str]] = [
      "noise floor ({v:lens-1:radial/improved|" + _BETTER + "} the improved variant, {r:lens-1:radial/improved;.3f}); "
      "20 mm in front {r:off-20:radial/oracle} times and at 40 mm {r:off-40:radial/oracle} (the paper's method "
      "{r:off-20:paper/oracle} and {r:off-40:paper/oracle}), still {v:off-40:radial/opencv|" + _BETTER + "} OpenCV "
-     "({r:off-40:radial/opencv}), whose model simulated the lens's decentring. With no lens it is "
-     "{r:lens-0:radial/linear;.3f} times the linear model's error."),
+     "({r:off-40:radial/opencv}), whose lens model generated the data. With no lens it is "
+     "{r:lens-0:radial/linear;.3f} times the linear model's error. On measured cameras it is "
+     "{v:real-myptv:radial/paper|" + _BETTER + "} the paper's method on MyPTV ({r:real-myptv:radial/paper}) but "
+     "{v:real-bailus_dense:radial/paper|" + _BETTER + "} it on bailus's 211 corners "
+     "({r:real-bailus_dense:radial/paper}) and {v:real-heikkila:radial/paper|" + _BETTER + "} it on Heikkila's "
+     "({r:real-heikkila:radial/paper}), so it is offered beside calibrate's default methods, not in their place."),
     ("On measured cameras the polynomial holds its own.",
      "Held out by repeated 5-fold cross-validation, its RMS error is {r:real-bailus_dense:paper/linear} times the "
      "linear model's on bailus's 211 corners, {r:real-myptv:paper/linear} on MyPTV ({v:real-myptv:paper/linear|"
@@ -53,8 +57,13 @@ STATEMENTS: list[tuple[str, str]] = [
      "({r:real-bailus_dense:improved/opencv}), {v:real-myptv:improved/opencv|" + _BETTER + "} it on MyPTV "
      "({r:real-myptv:improved/opencv}) and {v:real-heikkila:improved/opencv|" + _BETTER + "} it on Heikkila's "
      "({r:real-heikkila:improved/opencv})."),
-    ("The field's own volume polynomial needs a target with depth.",
-     "The Soloff polynomial of PIV and proPTV (19 terms in X, Y, Z) is {v:real-myptv:soloff/paper|" + _BETTER +
+    ("The field's own tools: OpenPTV's camera is no better than OpenCV's, and the Soloff polynomial needs a target "
+     "with depth.",
+     "OpenPTV's model, run by its own library (optv), is {v:lens-1:openptv/opencv|" + _BETTER + "} OpenCV on the "
+     "synthetic rig ({r:lens-1:openptv/opencv}) and {v:real-myptv_pair:openptv/opencv|" + _BETTER + "} it on two "
+     "of MyPTV's cameras ({r:real-myptv_pair:openptv/opencv}), but {v:real-myptv:openptv/opencv|" + _BETTER +
+     "} it with all three ({r:real-myptv:openptv/opencv}) and {v:real-bailus_dense:openptv/opencv|" + _BETTER +
+     "} it on bailus's 211 corners ({r:real-bailus_dense:openptv/opencv}). The Soloff polynomial of PIV and proPTV (19 terms in X, Y, Z) is {v:real-myptv:soloff/paper|" + _BETTER +
      "} the paper's method on MyPTV's three planes ({r:real-myptv:soloff/paper}), which determine all its terms, "
      "but {v:real-bailus_dense:soloff/paper|" + _BETTER + "} it on bailus's two planes "
      "({r:real-bailus_dense:soloff/paper}, 4 terms undetermined) and on Heikkila's ({r:real-heikkila:soloff/paper}); "

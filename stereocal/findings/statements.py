@@ -60,7 +60,7 @@ STATEMENTS: list[tuple[str, str]] = [
     ("The field's own tools: OpenPTV's camera is no better than OpenCV's, and the Soloff polynomial needs a target "
      "with depth.",
      "OpenPTV's model, run by its own library (optv), is {v:lens-1:openptv/opencv|" + _BETTER + "} OpenCV on the "
-     "synthetic rig ({r:lens-1:openptv/opencv}) and {v:real-myptv_pair:openptv/opencv|" + _BETTER + "} it on two "
+     "synthetic rig ({r:lens-1:openptv/opencv;.4f}) and {v:real-myptv_pair:openptv/opencv|" + _BETTER + "} it on two "
      "of MyPTV's cameras ({r:real-myptv_pair:openptv/opencv}), but {v:real-myptv:openptv/opencv|" + _BETTER +
      "} it with all three ({r:real-myptv:openptv/opencv}) and {v:real-bailus_dense:openptv/opencv|" + _BETTER +
      "} it on bailus's 211 corners ({r:real-bailus_dense:openptv/opencv}). The Soloff polynomial of PIV and proPTV (19 terms in X, Y, Z) is {v:real-myptv:soloff/paper|" + _BETTER +

@@ -45,7 +45,7 @@ test: $(STAMP)
 
 # The canonical results table data/findings.csv (and the per-seed, per-point and per-draw values
 # it rests on), then the same with master seed 1 (data/findings_master1.csv: which verdicts survive
-# a new draw), then the README's findings from the table. About 10 minutes on two cores.
+# a new draw), then the README's findings from the table. About 12 minutes on two cores.
 findings: $(STAMP)
 	$(BIN)/python tools/findings.py --master-seed 0
 	$(BIN)/python tools/findings.py --master-seed 1

@@ -94,6 +94,7 @@ def _add_calibrate(sub) -> None:
                      help="pixel noise (px) of the calibration points, one value or one per camera, for the "
                           "propagated uncertainty (default: estimated from each calibration's residuals)")
     cal.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_pixel_centre(cal)
 
 
 def _positive_float(text: str) -> float:
@@ -104,6 +105,23 @@ def _positive_float(text: str) -> float:
     if not (np.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return value
+
+
+def _pixel_centre(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number between -1 and 1, got {text!r}") from None
+    if not (np.isfinite(value) and -1 <= value <= 1):
+        raise argparse.ArgumentTypeError(f"expected a number between -1 and 1, got {text!r}")
+    return value
+
+
+def _add_pixel_centre(parser) -> None:
+    parser.add_argument("--pixel-centre", type=_pixel_centre, default=0.0, metavar="C",
+                        help="where the files put the centre of the top-left pixel, (C, C): 0 is the project's "
+                             "convention (OpenCV's, the default), 0.5 the bailus files', 1 MATLAB's; the pixels are "
+                             "moved by -C on the way in")
 
 
 def _add_transfer(sub) -> None:
@@ -139,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
                                           "other columns are carried through")
     rec.add_argument("--method", required=True, help="which method's calibration to apply")
     rec.add_argument("--out", required=True, metavar="XYZ.csv", help="output CSV")
+    _add_pixel_centre(rec)
 
     add_points_arguments(sub.add_parser("points", help="calibration points from images of a known target"))
     _add_transfer(sub)
@@ -193,7 +212,7 @@ def _progress_bar(total: int, quiet: bool):
 def _calibrate(args) -> int:
     if args.json:  # before any work: an unwritable output, or one that would replace an input
         _check_output(args.json, [args.points] + ([args.test] if args.test else []), "--json")
-    points = read_points_csv(args.points)
+    points = read_points_csv(args.points).in_project_convention(args.pixel_centre)
     names = _method_names(args.methods)
     sizes = _image_sizes(args.image_size, points.n_cameras)
     check_pixels_inside(points, sizes, args.points)
@@ -202,7 +221,7 @@ def _calibrate(args) -> int:
         if args.folds is not None or args.repeats is not None:
             raise StereocalError("--folds/--repeats: a test set (--test) replaces the cross-validation; give one "
                                  "or the other")
-        test = read_points_csv(args.test)
+        test = read_points_csv(args.test).in_project_convention(args.pixel_centre)
         check_pixels_inside(test, sizes, args.test)
     if args.orders is not None and "paper" not in names:
         raise StereocalError(f"--orders: only the paper's method has fixed orders, and --methods {args.methods} does "
@@ -264,6 +283,7 @@ def _reconstruct(args) -> int:
     saved = read_calibration(read_json(args.calibration), args.calibration)
     model = saved.model(args.method)  # a missing or failed method before the observations are read
     pixels, others = read_observations_csv(args.observations, list(saved.names))
+    pixels = [np.asarray(uv, dtype=float) - args.pixel_centre for uv in pixels]
     if len(model.cameras) < 2:
         raise StereocalError("calibration: a single camera cannot reconstruct 3-D points")
     result = reconstruct_observations(saved, args.method, pixels)

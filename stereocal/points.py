@@ -135,6 +135,14 @@ class MultiViewPoints:
         """The same pixels with other world coordinates (e.g. the world frame moved or rescaled)."""
         return MultiViewPoints(world, *self.pixels, names=self.names, rows=self.rows)
 
+    def in_project_convention(self, pixel_centre: float) -> "MultiViewPoints":
+        """The same points read from files that put the centre of the top-left pixel at
+        ``(pixel_centre, pixel_centre)``, in the project's convention (that centre at (0, 0))."""
+        if pixel_centre == 0:
+            return self
+        return MultiViewPoints(self.world, *[uv - pixel_centre for uv in self.pixels], names=self.names,
+                               rows=self.rows)
+
     def cameras(self, indices) -> "MultiViewPoints":
         """The same points seen by a subset of the cameras (0-based indices), in that order."""
         indices = [int(i) for i in indices]

@@ -35,15 +35,16 @@ class RealDataSet:
     lens: str
     reference: str
     #: Where the files put the centre of the top-left pixel: 0.0 is the project's convention (OpenCV's,
-    #: MyPTV's); the bailus files use 0.5. The study reads every file as it is (see data/real/README.md).
+    #: MyPTV's); the bailus files use 0.5, converted on the way in by :meth:`points` (data/real/README.md).
     pixel_centre: float = 0.0
 
     def path(self, name: str):
         return study_path("data", "real", self.folder, name)
 
     def points(self):
-        """The point set (:class:`~stereocal.points.MultiViewPoints`)."""
-        return read_points_csv(self.path(self.csv))
+        """The point set (:class:`~stereocal.points.MultiViewPoints`), its pixels in the project's convention
+        (the centre of the top-left pixel at (0, 0)): the file's, moved by ``-pixel_centre``."""
+        return read_points_csv(self.path(self.csv)).in_project_convention(self.pixel_centre)
 
     def image(self, camera: int) -> np.ndarray:
         """Camera ``camera``'s image as a grey-level array (0-based index)."""

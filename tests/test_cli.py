@@ -6,11 +6,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from stereocal.cli import main
 from stereocal.io import read_points_csv, write_points_csv
 from stereocal.methods import fit_method
+from stereocal.points import MultiViewPoints
 from stereocal.scene import write_scenario
 
 SIZE = ["--image-size", "3026", "2166"]
@@ -275,3 +277,33 @@ def test_a_gross_error_in_a_central_point_is_named(tmp_path, scenario_csvs, caps
     assert code == 0 and "grossly wrong" not in text
     code, text, _ = run(["calibrate", wrong, *args], capsys)
     assert code == 0 and f"paper: camera L: row {k + 2} looks grossly wrong" in text
+
+
+def test_pixel_centre_converts_a_files_convention_on_the_way_in(tmp_path, small_csv, capsys):
+    """A file whose pixels put the top-left pixel's centre at (0.5, 0.5) (bailus's) or (1, 1) (MATLAB's),
+    read with --pixel-centre, calibrates and reconstructs as the same points in the project's convention."""
+    pts = read_points_csv(small_csv)
+    base = tmp_path / "base.json"
+    assert run(["calibrate", small_csv, *SIZE, "--methods", "linear,tsai", "--json", base], capsys)[0] == 0
+    expected = json.loads(base.read_text())["methods"]
+    for centre in (0.5, 1.0):
+        moved = tmp_path / f"moved{centre}.csv"
+        write_points_csv(moved, MultiViewPoints(pts.world, *[uv + centre for uv in pts.pixels]), decimals=12)
+        out = tmp_path / f"cal{centre}.json"
+        assert run(["calibrate", moved, *SIZE, "--methods", "linear,tsai", "--json", out, "--pixel-centre", centre],
+                   capsys)[0] == 0
+        got = json.loads(out.read_text())["methods"]
+        for method in ("linear", "tsai"):
+            assert got[method]["held_out"]["rms"] == pytest.approx(expected[method]["held_out"]["rms"], rel=1e-7)
+        unread = tmp_path / f"raw{centre}.json"
+        assert run(["calibrate", moved, *SIZE, "--methods", "tsai", "--json", unread], capsys)[0] == 0
+        assert json.loads(unread.read_text())["methods"]["tsai"]["held_out"]["rms"] != pytest.approx(
+            expected["tsai"]["held_out"]["rms"], rel=1e-7)  # Tsai's fixed image centre sees the shift
+        xyz, xyz0 = tmp_path / "xyz.csv", tmp_path / "xyz0.csv"
+        assert run(["reconstruct", out, moved, "--method", "linear", "--out", xyz, "--pixel-centre", centre],
+                   capsys)[0] == 0
+        assert run(["reconstruct", base, small_csv, "--method", "linear", "--out", xyz0], capsys)[0] == 0
+        a, b = pd.read_csv(xyz), pd.read_csv(xyz0)
+        assert np.allclose(a[["X", "Y", "Z"]], b[["X", "Y", "Z"]], rtol=0, atol=1e-6)
+    code, _, err = run(["calibrate", small_csv, *SIZE, "--pixel-centre", "2"], capsys)
+    assert code == 2 and "--pixel-centre" in err and len(err.strip().splitlines()) == 1

@@ -146,7 +146,8 @@ def test_calibrate_with_its_defaults_prints_the_held_out_rms_of_the_table(key, i
     from stereocal.real import REAL_DATA_SETS
 
     ds = REAL_DATA_SETS[key]
-    assert main(["calibrate", str(ds.path(ds.csv)), "--image-size", *map(str, image_size)]) == 0
+    assert main(["calibrate", str(ds.path(ds.csv)), "--image-size", *map(str, image_size),
+                 "--pixel-centre", str(ds.pixel_centre)]) == 0
     out = capsys.readouterr().out
     assert "5-fold x 10" in out
     points = runs["points"][runs["points"]["setting"] == f"real-{key}"]

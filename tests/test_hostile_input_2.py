@@ -461,8 +461,8 @@ def test_an_extra_column_v_is_ignored(files, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("out", ["-", "newdir/"])
-def test_out_dash_and_a_folder_path_are_refused(files, tmp_path, capsys, out):
-    os.chdir(tmp_path)
+def test_out_dash_and_a_folder_path_are_refused(files, tmp_path, capsys, out, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # restored after the test: the study's paths are found from the working directory
     code, _, err = run(["reconstruct", files["cal"], files["obs"], "--method", "linear", "--out", out], capsys)
     one_line_error(code, err, match="give a file name")
     assert list(tmp_path.iterdir()) == []

@@ -80,7 +80,10 @@ def test_every_conclusion_row_exists_and_keeps_its_verdict_in_a_reseeded_run():
 def test_the_committed_conclusions_render_from_the_table():
     table = findings.load()
     text = findings.conclusion("07_real_data", table)
-    assert text.count("\n") == 4 and text.startswith("- Against the linear model, the paper's method: bailus ")
+    from stereocal.findings.conclusions import CONCLUSIONS
+
+    assert text.count("\n") == len(CONCLUSIONS["07_real_data"]) - 1  # one line per bullet
+    assert text.startswith("- Against the linear model, the paper's method: bailus ")
     r = table.loc["real-bailus:paper/linear"]
     assert f"bailus {r['estimate']:.2f} [{r['low']:.2f}, {r['high']:.2f}]," in text
     with pytest.raises(InputError, match="no word"):

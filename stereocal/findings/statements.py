@@ -49,10 +49,13 @@ STATEMENTS: list[tuple[str, str]] = [
      "{v:real-bailus_dense:radial/paper|" + _BETTER + "} it on bailus's 211 corners "
      "({r:real-bailus_dense:radial/paper}) and {v:real-heikkila:radial/paper|" + _BETTER + "} it on Heikkila's "
      "({r:real-heikkila:radial/paper}), so it is offered beside calibrate's default methods, not in their place."),
-    ("On measured cameras the polynomial holds its own.",
+    ("On measured cameras the polynomial helps where the lens is strong, and not on MyPTV's mild one.",
      "Held out by repeated 5-fold cross-validation, its RMS error is {r:real-bailus_dense:paper/linear} times the "
      "linear model's on bailus's 211 corners, {r:real-myptv:paper/linear} on MyPTV ({v:real-myptv:paper/linear|"
-     + _BETTER + "} it) and {r:real-heikkila:paper/linear} on Heikkila's camera (in reprojection). The improved "
+     + _BETTER + "} it) and {r:real-heikkila:paper/linear} on Heikkila's camera (in reprojection). On MyPTV it is "
+     "{v:real-myptv:paper/opencv|" + _BETTER + "} OpenCV ({r:real-myptv:paper/opencv}), and with two of its three "
+     "cameras {v:real-myptv_pair:paper/linear|" + _BETTER + "} the linear model ({r:real-myptv_pair:paper/linear}). "
+     "The improved "
      "variant is {v:real-bailus_dense:improved/opencv|" + _BETTER + "} OpenCV on bailus "
      "({r:real-bailus_dense:improved/opencv}), {v:real-myptv:improved/opencv|" + _BETTER + "} it on MyPTV "
      "({r:real-myptv:improved/opencv}) and {v:real-heikkila:improved/opencv|" + _BETTER + "} it on Heikkila's "
@@ -91,7 +94,8 @@ STATEMENTS: list[tuple[str, str]] = [
      "reading of eq. (7), and Fig. 4 describes a bias no least-squares DLT produces; the audited values change "
      "neither the methods' ranking nor the orders chosen (appendix A1)."),
     ("The speed claim is half true.",
-     "A fit at fixed orders is many times faster than `cv2.calibrateCamera`, but the 81-combination sweep "
-     "choosing the orders costs from a fraction of one OpenCV call to a few, more with more points (timed on one "
-     "machine in appendix A2, not in the table)."),
+     "A fit at fixed orders costs a fraction of one `cv2.calibrateCamera` call (the fraction depends on the "
+     "machine and on the number of points: appendix A2 prints its run's), but the 81-combination sweep choosing "
+     "the orders costs from a fraction of one OpenCV call to a few, more with more points (timed on one machine in "
+     "appendix A2, not in the table)."),
 ]

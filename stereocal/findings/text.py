@@ -40,7 +40,24 @@ _FIELD = re.compile(r"\{(r|inv|e|lo|hi|n|dr|v|w):([^{}|;\s]+)(?:;([^{}|]+))?((?:
 
 
 def _spec(row, spec):
-    return spec or (".2f" if row["verdict"] != "" else ".3g")
+    if spec:
+        return spec
+    if row["verdict"] == "":
+        return ".3g"
+    return f".{_ratio_decimals(row['estimate'], row['low'], row['high'])}f"
+
+
+def _ratio_decimals(estimate: float, low: float, high: float) -> int:
+    """Decimals for a ratio and its interval: 2, or more (up to 4) for a ratio below 0.1 (two significant
+    digits) and for an interval that 2 decimals would print as the estimate (0.0593 [0.0551, 0.0637] is not
+    0.06 [0.06, 0.06])."""
+    digits = 2
+    if np.isfinite(estimate) and 0 < abs(estimate) < 0.1:
+        digits = max(digits, int(-np.floor(np.log10(abs(estimate)))) + 1)
+    while digits < 4 and low != high and (round(low, digits) == round(estimate, digits)
+                                          or round(high, digits) == round(estimate, digits)):
+        digits += 1
+    return min(digits, 4)
 
 
 def _value(kind: str, row, spec, choices) -> str:

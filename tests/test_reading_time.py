@@ -55,13 +55,14 @@ def test_each_notebook_states_its_reading_time(path):
 
 def test_the_study_keeps_its_word_budget():
     """Issue 22's budget, in words of two or more letters of markdown cells and rendered markdown
-    (link targets included): the study path under 12,200 (10,000 before the lab notebook 08 of issue 31, which
-    added 1,175, and the radial first step, Soloff and OpenPTV of issues 28-29, about 1,000; issue 32 re-sets
-    it with a reading-time count that includes code, numbers and equations), appendix A1 under 1,600, A2 under
+    (link targets included): the study path under 12,600 (10,000 before the lab notebook 08 of issue 31, which
+    added 1,175, and the radial first step, Soloff and OpenPTV of issues 28-29, about 1,000; 12,200 before
+    issue 32 item 6, whose lineage section in notebook 01 added 470; issue 32 re-sets it with a reading-time
+    count that includes code, numbers and equations), appendix A1 under 1,600, A2 under
     500; and the path reads in about two hours and ten minutes (the README says so)."""
     counts = {p.stem: reading_time.counts(p) for p in NOTEBOOKS}
     study = {k: c for k, c in counts.items() if not k.startswith("A")}
     assert len(study) >= 9
-    assert sum(c["prose"] for c in study.values()) < 12_200
+    assert sum(c["prose"] for c in study.values()) < 12_600
     assert counts["A1_audit"]["prose"] < 1_600 and counts["A2_cost"]["prose"] < 500
     assert sum(c["exact"] for c in study.values()) < 135

@@ -2,10 +2,25 @@
 
 A comparison is a ratio of two error statistics measured on the same draws
 (the same seeds of a synthetic rig, or the same points of a real data set),
-with a 95 % paired-bootstrap interval. The ratio's verdict is ``"lower"`` when
-the whole interval lies below 1 (the first method's error is smaller: it is
-better), ``"higher"`` when it lies above 1, and ``"indistinguishable"``
-otherwise. No sentence of the study says "better" or "worse" on any other basis.
+with a 95 % paired-bootstrap interval. The ratio's verdict is one of four:
+
+* ``"lower"`` ("better") when the whole interval lies below 1 (the first method's error is smaller);
+* ``"higher"`` ("worse") when it lies above 1;
+* ``"equivalent"`` when it contains 1 and lies inside the margin
+  ``[1 / (1 + EQUIVALENCE_MARGIN), 1 + EQUIVALENCE_MARGIN]``: the data show no difference of 5 % or more;
+* ``"not resolved"`` for the rest: the interval contains 1 and reaches beyond the margin, so a
+  difference that would matter is neither shown nor excluded.
+
+The margin, 5 %, is a convention fixed before reading the rows: an error 5 % larger is, for every use
+the study knows, the same accuracy (at the default rig's noise floor, 0.01 mm), and a margin much
+narrower would call "not resolved" what 30 seeds cannot resolve further. A non-finite interval is an
+error, never a verdict. No sentence of the study says "better" or "worse" on any other basis.
+
+The intervals rest on what is resampled: seeds on synthetic rigs (each seed a new calibration), but
+points on real data and on fixed splits, where the calibration itself is one draw. A point bootstrap
+leaves out the calibration's own variance: its interval is the uncertainty of the comparison on those
+points with that calibration, not of a new calibration (the range over fold draws, kept beside it,
+shows part of the rest).
 
 * Synthetic rigs: the ratio of the two methods' **mean** errors over seeds
   (each seed's error is the mean 3-D distance of its test points), the seeds
@@ -35,19 +50,34 @@ import numpy as np
 from .errors import InputError
 from .evaluation import paired_bootstrap
 
-__all__ = ["VERDICTS", "N_BOOT", "Comparison", "verdict_of", "compare_seeds", "compare_points", "mean_over_seeds",
+__all__ = ["VERDICTS", "EQUIVALENCE_MARGIN", "N_BOOT", "Comparison", "verdict_of", "compare_seeds", "compare_points", "mean_over_seeds",
            "relation", "format_ratio"]
 
-VERDICTS = ("lower", "higher", "indistinguishable")
+VERDICTS = ("lower", "higher", "equivalent", "not resolved")
+#: A ratio whose interval contains 1 and lies within ``[1 / (1 + m), 1 + m]`` is "equivalent".
+EQUIVALENCE_MARGIN = 0.05
 #: Bootstrap resamples of every comparison.
 N_BOOT = 10_000
 
 
 def verdict_of(low: float, high: float) -> str:
-    """``"lower"`` if ``high < 1``, ``"higher"`` if ``low > 1``, else ``"indistinguishable"``."""
-    if not (math.isfinite(low) and math.isfinite(high)):
-        return "indistinguishable"
-    return "lower" if high < 1 else "higher" if low > 1 else "indistinguishable"
+    """``"lower"`` if ``high < 1``, ``"higher"`` if ``low > 1``, ``"equivalent"`` if the interval lies inside
+    the margin (:data:`EQUIVALENCE_MARGIN`), else ``"not resolved"``.
+
+    Raises
+    ------
+    InputError
+        The interval is not finite, or its ends are in the wrong order.
+    """
+    if not (math.isfinite(low) and math.isfinite(high)) or low > high:
+        raise InputError(f"verdict: the interval [{low}, {high}] is not a finite interval; no verdict can be read "
+                         "from it")
+    if high < 1:
+        return "lower"
+    if low > 1:
+        return "higher"
+    inside = low >= 1 / (1 + EQUIVALENCE_MARGIN) and high <= 1 + EQUIVALENCE_MARGIN
+    return "equivalent" if inside else "not resolved"
 
 
 @dataclass(frozen=True)
@@ -118,12 +148,13 @@ def mean_over_seeds(x, *, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
                       failed=failed)
 
 
-def relation(verdict: str, lower: str = "better than", higher: str = "worse than",
-             same: str = "indistinguishable from") -> str:
-    """The words for a verdict: ``lower`` when the first error is smaller, ``higher``, ``same``."""
+def relation(verdict: str, lower: str = "better than", higher: str = "worse than", equivalent: str = "equivalent to",
+             unresolved: str = "not resolved against") -> str:
+    """The words for a verdict: ``lower`` when the first error is smaller, ``higher``, ``equivalent``,
+    ``unresolved``."""
     if verdict not in VERDICTS:
         raise InputError(f"verdict: expected one of {VERDICTS}, got {verdict!r}")
-    return {"lower": lower, "higher": higher, "indistinguishable": same}[verdict]
+    return dict(zip(VERDICTS, (lower, higher, equivalent, unresolved)))[verdict]
 
 
 def format_ratio(estimate: float, low: float, high: float, digits: int = 2) -> str:

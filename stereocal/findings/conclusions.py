@@ -16,8 +16,8 @@ from .text import render
 
 __all__ = ["CONCLUSIONS", "conclusion", "conclusion_ids", "fig4_words"]
 
-_BETTER = "better than|worse than|indistinguishable from"
-_SHORT = "better|worse|indistinguishable"
+_BETTER = "better than|worse than|equivalent to|not resolved against"
+_SHORT = "better|worse|equivalent|not resolved"
 
 #: Per notebook (its file name without ``.ipynb``), the bullets of its conclusion.
 CONCLUSIONS: dict[str, list[str]] = {
@@ -27,7 +27,7 @@ CONCLUSIONS: dict[str, list[str]] = {
         "({v:fig4:paper/tsai|" + _SHORT + "}), without non-linear optimisation. With the typical lens it is "
         "{r:fig4-typical:paper/linear_m34} times the DLT's ({v:fig4-typical:paper/linear_m34|" + _SHORT
         + "}) and {r:fig4-typical:paper/tsai} times Tsai's: Tsai's two-step method is "
-        "{v:fig4-typical:paper/tsai|worse than|better than|indistinguishable from} the paper's method there.",
+        "{v:fig4-typical:paper/tsai|worse than|better than|equivalent to|not resolved against} the paper's method there.",
         "- The corrected range within +-1 mm {w:corrected_range} with the cross-validated orders "
         "({w:cv_orders}) and {w:printed_range} with the printed ones on this seed; "
         "over 30 seeds the printed orders give {r:fig4:paper_printed/paper} times the error.",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 __all__ = ["STATEMENTS"]
 
-_BETTER = "better than|worse than|indistinguishable from"
+_BETTER = "better than|worse than|equivalent to|not resolved against"
 
 STATEMENTS: list[tuple[str, str]] = [
     ("The gain is the lens.",

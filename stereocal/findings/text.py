@@ -11,7 +11,7 @@ A template is Markdown with fields that name a row by its id:
     the estimate, the interval's ends, the count it rests on;
 ``{dr:ID}``
     the ratio's range over fold draws, ``0.91-1.89``;
-``{v:ID|lower words|higher words|indistinguishable words}``
+``{v:ID|lower words|higher words|equivalent words|not-resolved words}``
     the words for the row's verdict (:mod:`stereocal.verdict`);
 ``{w:NAME}``
     a word or number of the notebook's own run, given by name to :func:`render`
@@ -31,12 +31,13 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..verdict import VERDICTS
 from .statements import STATEMENTS
 
 __all__ = ["render", "describe", "STATEMENTS", "statements_markdown", "stated_ids", "field_ids", "rows_frame",
            "seed_summary", "seed_curve", "seed_ranking", "ratio_grid", "held_out_table"]
 
-_FIELD = re.compile(r"\{(r|inv|e|lo|hi|n|dr|v|w):([^{}|;\s]+)(?:;([^{}|]+))?((?:\|[^{}|]*){3})?\}")
+_FIELD = re.compile(r"\{(r|inv|e|lo|hi|n|dr|v|w):([^{}|;\s]+)(?:;([^{}|]+))?((?:\|[^{}|]*){4})?\}")
 
 
 def _spec(row, spec):
@@ -76,10 +77,9 @@ def _value(kind: str, row, spec, choices) -> str:
         return f"{int(row['n'])}"
     if kind == "dr":
         return f"{row['draw_low']:{fmt}}-{row['draw_high']:{fmt}}"
-    lower, higher, same = choices.split("|")[1:]
-    if row["verdict"] not in ("lower", "higher", "indistinguishable"):
+    if row["verdict"] not in VERDICTS:
         raise InputError(f"findings: row {row.name} has no verdict to choose words by")
-    return {"lower": lower, "higher": higher, "indistinguishable": same}[row["verdict"]]
+    return dict(zip(VERDICTS, choices.split("|")[1:]))[row["verdict"]]
 
 
 def render(template: str, table: pd.DataFrame, words: dict | None = None) -> str:
@@ -116,18 +116,19 @@ def field_ids(template: str) -> list[str]:
 
 
 def describe(rid: str, table: pd.DataFrame, *, lower: str = "better than", higher: str = "worse than",
-             same: str = "indistinguishable from", other: pd.DataFrame | None = None) -> str:
+             equivalent: str = "equivalent to", unresolved: str = "not resolved against",
+             other: pd.DataFrame | None = None) -> str:
     """``"paper (orders by CV) better than linear (normalised DLT): ratio 0.42 [0.32, 0.55], 30 seeds"``.
 
     With ``other`` (the table of a run with another master seed), a verdict that differs there is
-    said to: ``"...; with other seeds or fold draws: indistinguishable"``.
+    said to: ``"... (not robust: with other seeds or fold draws, not resolved against ...)"``.
     """
     row = table.loc[rid]
     a, _, b = row["quantity"].partition(" / ")
     unit = {"seeds": "seeds", "repeated k-fold": "fold draws"}.get(row["scheme"], "points")
     if row["verdict"] == "":
         return f"{row['quantity']}: {render('{r:' + rid + '}', table)}, {int(row['n'])} {unit}"
-    words = {"lower": lower, "higher": higher, "indistinguishable": same}
+    words = dict(zip(VERDICTS, (lower, higher, equivalent, unresolved)))
     text = f"{a} {words[row['verdict']]} {b}: ratio {render('{r:' + rid + '}', table)}, {int(row['n'])} {unit}"
     if other is not None and other.loc[rid, "verdict"] != row["verdict"]:
         text += f" (not robust: with other seeds or fold draws, {words[other.loc[rid, 'verdict']]} {b})"

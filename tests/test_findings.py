@@ -38,7 +38,7 @@ def test_the_table_has_its_columns_and_enough_draws(table):
     assert (table.loc[table["scheme"] == "repeated k-fold", "n"] >= 10).all()
     assert (table.loc[table["scheme"].isin(["loo", "fixed split"]), "n"] >= 10).all()  # points
     judged = table["verdict"] != ""
-    assert set(table.loc[judged, "verdict"]) <= {"lower", "higher", "indistinguishable"}
+    assert set(table.loc[judged, "verdict"]) <= {"lower", "higher", "equivalent", "not resolved"}
     counts = table["low"].isna() & table["high"].isna()  # a count of tests (within_3se) has no interval
     assert set(table.index[counts].str.rsplit(".", n=1).str[-1]) <= {"pt:within_3se"}
     assert ((table["low"] <= table["estimate"]) & (table["estimate"] <= table["high"]) | counts).all()
@@ -122,11 +122,11 @@ def test_every_stated_row_keeps_its_verdict_in_a_reseeded_run(table):
 def test_the_renderer_fills_numbers_and_words_from_rows(table):
     rid = "lens-0:paper/linear"
     row = table.loc[rid]
-    text = render("{e:" + rid + "} {r:" + rid + ";.3f} {v:" + rid + "|less|more|same} {n:" + rid + "}", table)
-    words = {"lower": "less", "higher": "more", "indistinguishable": "same"}[row["verdict"]]
+    text = render("{e:" + rid + "} {r:" + rid + ";.3f} {v:" + rid + "|less|more|same|open} {n:" + rid + "}", table)
+    words = {"lower": "less", "higher": "more", "equivalent": "same", "not resolved": "open"}[row["verdict"]]
     assert text == (f"{row['estimate']:.2f} {row['estimate']:.3f} [{row['low']:.3f}, {row['high']:.3f}] {words} "
                     f"{int(row['n'])}")
-    assert field_ids("{v:a:b|x|y|z} and {r:c:d;.1f}") == ["a:b", "c:d"]
+    assert field_ids("{v:a:b|x|y|z|w} and {r:c:d;.1f}") == ["a:b", "c:d"]
     with pytest.raises(Exception, match="no row"):
         render("{e:nothing:here}", table)
 

@@ -31,7 +31,7 @@ def _table() -> pd.DataFrame:
         {"id": "s1:paper/oracle", "quantity": "paper / oracle", "estimate": 1.4759, "low": 1.3706, "high": 1.6201,
          "verdict": "higher", "n": 30, "scheme": "seeds"},
         {"id": "s2:paper/oracle", "quantity": "paper / oracle", "estimate": 1.0049, "low": 0.9951, "high": 1.0152,
-         "verdict": "indistinguishable", "n": 30, "scheme": "seeds"},
+         "verdict": "equivalent", "n": 30, "scheme": "seeds"},
         {"id": "s1:paper.centre_error", "quantity": "centre error (mm)", "estimate": 34.567, "low": 30.01,
          "high": 39.2, "verdict": "", "n": 30, "scheme": "seeds"},
     ]
@@ -44,7 +44,7 @@ def _table() -> pd.DataFrame:
 
 
 def test_render_fills_words_of_the_run_beside_rows():
-    text = findings.render("{r:s1:paper/linear} ({v:s1:paper/linear|better|worse|same}); orders {w:orders}, "
+    text = findings.render("{r:s1:paper/linear} ({v:s1:paper/linear|better|worse|same|open}); orders {w:orders}, "
                            "mean {w:mean;.3f} mm of {w:n} values", _table(),
                            words={"orders": "left 4/4", "mean": 0.020149, "n": 63})
     assert text == "0.42 [0.32, 0.55] (better); orders left 4/4, mean 0.020 mm of 63 values"
@@ -56,8 +56,8 @@ def test_render_fills_words_of_the_run_beside_rows():
 
 
 def test_conclusion_renders_each_bullet_on_its_line():
-    templates = {"99_test": ["- paper against the floor: {r:s1:paper/oracle} ({v:s1:paper/oracle|below|above|at}) it",
-                             "- centre {e:s1:paper.centre_error;.1f} mm, {w:word}; elsewhere {v:s2:paper/oracle|a|b|c}"]}
+    templates = {"99_test": ["- paper against the floor: {r:s1:paper/oracle} ({v:s1:paper/oracle|below|above|at|open}) it",
+                             "- centre {e:s1:paper.centre_error;.1f} mm, {w:word}; elsewhere {v:s2:paper/oracle|a|b|c|d}"]}
     text = findings.conclusion("99_test", _table(), {"word": "seen"}, templates=templates)
     assert text == ("- paper against the floor: 1.48 [1.37, 1.62] (above) it\n"
                     "- centre 34.6 mm, seen; elsewhere c")
@@ -96,7 +96,7 @@ def test_ratio_grid_reads_the_rows_of_each_setting_and_method():
     numbers = findings.ratio_grid(table, {"first": "s1"}, ["paper"], reference="linear")
     assert numbers.loc["first", "paper"] == 0.4213 and list(numbers.columns) == ["paper"]
     text = findings.ratio_grid(table, settings, ["paper"], text=True)
-    assert text.to_dict() == {"paper": {"first": "1.48 [1.37, 1.62]", "second": "1.00 [1.00, 1.02]"}}
+    assert text.to_dict() == {"paper": {"first": "1.48 [1.37, 1.62]", "second": "1.005 [0.995, 1.015]"}}  # 3 decimals: 2 would print 1.00 [1.00, 1.02]
     with pytest.raises(InputError, match="no row 's2:paper/linear'"):
         findings.ratio_grid(table, settings, ["paper"], reference="linear", text=True)
 

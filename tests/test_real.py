@@ -90,7 +90,7 @@ def test_comparison_words_follow_the_interval():
     table = bootstrap_table(result)
     assert comparison(table, "good", "linear").startswith("good better than linear (RMS ratio 0.50")
     assert comparison(table, "bad", "linear").startswith("bad worse than linear (RMS ratio 2.00")
-    assert comparison(table, "same", "linear").startswith("same indistinguishable from linear")
+    assert comparison(table, "same", "linear").startswith("same not resolved against linear")
 
 
 def test_outlier_threshold_flags_only_far_points():

@@ -8,13 +8,21 @@ from stereocal.evaluation import HeldOut, evaluation_scheme, kfold_indices
 from stereocal.verdict import compare_points, compare_seeds, mean_over_seeds, relation, verdict_of
 
 
-def test_a_verdict_needs_the_whole_interval_on_one_side_of_one():
+def test_a_verdict_needs_the_whole_interval_on_one_side_of_one_or_inside_the_margin():
+    """Four words: lower / higher when the interval excludes 1 (even inside the margin), equivalent when it
+    contains 1 and lies within [1/1.05, 1.05], not resolved otherwise; the margin's ends belong to it."""
     assert verdict_of(0.5, 0.99) == "lower" and verdict_of(1.01, 2.0) == "higher"
-    assert verdict_of(0.9, 1.0) == verdict_of(1.0, 1.1) == verdict_of(0.5, 1.5) == "indistinguishable"
-    assert verdict_of(np.nan, 0.5) == "indistinguishable"
-    assert relation("lower") == "better than" and relation("indistinguishable") == "indistinguishable from"
+    assert verdict_of(1.003, 1.005) == "higher" and verdict_of(0.96, 0.999) == "lower"
+    assert verdict_of(0.97, 1.0) == verdict_of(1.0, 1.04) == verdict_of(1 / 1.05, 1.05) == "equivalent"
+    assert verdict_of(0.9, 1.0) == verdict_of(1.0, 1.06) == verdict_of(0.5, 1.5) == "not resolved"
+    assert verdict_of(0.95, 1.01) == "not resolved"  # 0.95 < 1/1.05: a 5 % gain is not excluded
+    for low, high in ((np.nan, 0.5), (0.5, np.inf), (1.2, 0.8)):
+        with pytest.raises(InputError, match="not a finite interval"):
+            verdict_of(low, high)
+    assert relation("lower") == "better than" and relation("equivalent") == "equivalent to"
+    assert relation("not resolved") == "not resolved against"
     with pytest.raises(InputError):
-        relation("better")
+        relation("indistinguishable")
 
 
 def test_compare_seeds_is_a_ratio_of_means_with_a_paired_interval():
@@ -27,7 +35,7 @@ def test_compare_seeds_is_a_ratio_of_means_with_a_paired_interval():
     assert c.estimate == pytest.approx(a.mean() / b.mean(), rel=1e-12)
     assert c.low < c.estimate < c.high < 1 and c.verdict == "lower" and c.n == 30
     unpaired = compare_seeds(a, rng.permutation(b))  # the same values without their pairing
-    assert unpaired.verdict == "indistinguishable"
+    assert unpaired.verdict == "not resolved"  # its interval, about 0.9 to 1.1, reaches beyond the margin
     # a failed seed of either method drops that seed from both
     a[3] = np.nan
     assert compare_seeds(a, b).n == 29

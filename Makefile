@@ -24,7 +24,7 @@ export OPENBLAS_CORETYPE := Haswell
 export NPY_DISABLE_CPU_FEATURES := X86_V4 AVX512_ICL AVX512_SPR
 endif
 
-.PHONY: reproduce test env bench lab corners clean html findings mutation
+.PHONY: reproduce test env bench lab corners clean html html-student findings mutation
 
 $(STAMP): environment.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -64,6 +64,10 @@ bench: $(STAMP)
 # open build/html/index.html in a browser.
 html: $(STAMP)
 	$(BIN)/python tools/build_html.py build/html
+
+# The student pages of a course: the same, without the solutions.
+html-student: $(STAMP)
+	$(BIN)/python tools/build_html.py --student build/html-student
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks

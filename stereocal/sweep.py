@@ -52,7 +52,7 @@ from .validation import as_image_sizes
 
 __all__ = ["order_columns", "ORDER_COLUMNS", "sweep_orders", "cross_validate_orders", "camera_order_table",
            "select_orders", "OrderSelection", "SELECTION_RULES", "SELECTION_SCOPES", "Choice", "choose",
-           "fit_paper_rig"]
+           "fit_paper_rig", "terms_curve"]
 
 SELECTION_RULES = ("cv", "in-sample")
 SELECTION_SCOPES = ("auto", "joint", "per-camera")
@@ -317,6 +317,28 @@ def camera_order_table(world, image, *, image_size=None, options: PaperOptions =
         raise IllConditionedError("candidate_orders: no (P, Q) can be fitted in every cross-validation fold; "
                                   "lower the orders or add points")
     return _table(list(complete), np.stack(list(complete.values())), ["P", "Q"])
+
+
+def terms_curve(views, *, image_size, candidate_orders=(2, 3, 4, 5, 6, 7), options: PaperOptions = PaperOptions(),
+                folds: int = 5, seed: int = 0) -> pd.DataFrame:
+    """In-sample and cross-validated reprojection RMS of one camera against its polynomials' number of
+    terms, ``P = Q``: the figure a student draws first (the in-sample error falls with every term; the
+    held-out one turns up where the terms start fitting the noise of too few points).
+
+    ``views`` maps a label (a seed) to one camera's ``(world, image)``. Returns columns ``view, rule,
+    order, terms`` (coefficients of both axes, ``2 n_terms(order)``) and ``rms`` (px), one row per view,
+    rule and order (:func:`camera_order_table`, its folds drawn from ``seed``).
+    """
+    rows = []
+    for label, (world, image) in views.items():
+        for rule in SELECTION_RULES[::-1]:
+            table = camera_order_table(world, image, image_size=image_size, options=options,
+                                       candidate_orders=candidate_orders, rule=rule, folds=folds, seed=seed)
+            for _, r in table[table["P"] == table["Q"]].iterrows():
+                order = int(r["P"])
+                rows.append({"view": label, "rule": rule, "order": order, "terms": 2 * n_terms(order),
+                             "rms": float(r["rms_dist"])})
+    return pd.DataFrame(rows)
 
 
 def select_orders(table: pd.DataFrame, criterion: str = "rms_dist") -> tuple[int, ...]:

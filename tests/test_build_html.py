@@ -40,7 +40,7 @@ def test_index_links_every_study_notebook_and_the_glossary(site):
     expected = [p.with_suffix(".html").name for pattern in ("[0-9]*.ipynb", "A[0-9]*.ipynb")
                 for p in sorted((ROOT / "notebooks").glob(pattern))]  # the path, then the appendices
     assert [link for link in links if link in expected] == expected  # all of them, in order
-    assert "GLOSSARY.html" in links
+    assert "GLOSSARY.html" in links and "MISTAKES.html" in links
     solutions = sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb"))
     assert {f"solutions/{p.stem}.html" for p in solutions} <= set(links)
 
@@ -137,3 +137,17 @@ def test_a_bad_source_stops_the_build_with_one_line(tiny, tmp_path, monkeypatch,
 def test_no_study_notebooks_is_an_error(tmp_path):
     with pytest.raises(build_html.BuildError, match="no study notebooks"):
         build_html.build(tmp_path, tmp_path / "out")
+
+
+def test_the_student_build_has_no_solutions_and_every_link_resolves(tmp_path):
+    """``--student``: the pages a course hands out, the common-mistakes page included, without the solutions
+    (no page, no link to one), every local link still resolving."""
+    out = tmp_path / "student"
+    assert build_html.main(["--student", str(out)]) == 0
+    assert not (out / "solutions").exists()
+    assert (out / "MISTAKES.html").is_file() and "MISTAKES.html" in local_links(out / "index.html")
+    for page in sorted(out.rglob("*.html")):
+        for target in local_links(page):
+            assert "solutions/" not in target, f"{page.name} links to a solution: {target}"
+            assert (page.parent / target).is_file(), f"{page.name} links to missing {target}"
+    assert build_html.main(["--student", "--student"]) == 2

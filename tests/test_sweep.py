@@ -105,3 +105,26 @@ def test_automatic_orders_are_lowered_with_a_warning(default_data):
     with pytest.warns(UserWarning, match="trying"):
         choice = choose(small, selection=OrderSelection(candidate_orders=(5, 6)), image_size=d.scenario.image_size)
     assert max(choice.orders) <= 3 and max(choice.summary["tried"]["21"]["candidate_orders"]) <= 4
+
+
+def test_terms_curve_is_the_order_table_at_p_equal_q():
+    """terms_curve's rows are camera_order_table's P = Q rows, for both rules, with the coefficients of the
+    two tensor-basis polynomials, 2 (P + 1)^2, counted here by hand; the in-sample error of nested
+    least-squares fits cannot rise by much with every added term, the held-out one turns up on 90 points."""
+    from stereocal.sweep import camera_order_table, terms_curve
+
+    data = generate(Scenario(n_test=0, spacing=40.0, seed=3))
+    world, uv = data.calibration.view(0)
+    curve = terms_curve({3: (world, uv)}, image_size=data.scenario.image_size, candidate_orders=(2, 3, 4, 5, 6))
+    assert set(curve["rule"]) == {"in-sample", "cv"} and list(curve["view"].unique()) == [3]
+    for rule in ("in-sample", "cv"):
+        table = camera_order_table(world, uv, image_size=data.scenario.image_size, candidate_orders=(2, 3, 4, 5, 6),
+                                   rule=rule)
+        diagonal = table[table["P"] == table["Q"]].sort_values("P")
+        rows = curve[curve["rule"] == rule].sort_values("order")
+        assert rows["order"].tolist() == diagonal["P"].astype(int).tolist() == [2, 3, 4, 5, 6]
+        assert rows["terms"].tolist() == [2 * (p + 1) ** 2 for p in (2, 3, 4, 5, 6)]
+        assert np.allclose(rows["rms"], diagonal["rms_dist"], rtol=1e-12)
+    inside = curve[curve["rule"] == "in-sample"].sort_values("order")["rms"].to_numpy()
+    held = curve[curve["rule"] == "cv"].sort_values("order")["rms"].to_numpy()
+    assert (np.diff(inside) < 0).all() and held.argmin() in (2, 3) and held[-1] > held.min()

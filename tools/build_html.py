@@ -1,15 +1,17 @@
 """Render the executed study as static HTML pages that a student can read without Python.
 
-Usage: .venv/bin/python tools/build_html.py [OUTDIR]        (default build/html)
+Usage: .venv/bin/python tools/build_html.py [--student] [OUTDIR]   (default build/html)
+
+``--student`` builds the pages a course hands to students: everything but the solutions.
 
 Converts, without executing anything, every study notebook ``notebooks/[0-9]*.ipynb`` and
 every appendix ``notebooks/A[0-9]*.ipynb``,
-every solution notebook ``notebooks/solutions/*.ipynb`` (if the folder exists) and
-``notebooks/GLOSSARY.md`` with nbconvert's "lab" template, outputs included, into
+every solution notebook ``notebooks/solutions/*.ipynb`` (if the folder exists; not with
+``--student``), ``notebooks/GLOSSARY.md`` and ``notebooks/MISTAKES.md`` with nbconvert's "lab" template, outputs included, into
 OUTDIR, keeping the layout of ``notebooks/`` (solutions go to ``OUTDIR/solutions/``).
 ``OUTDIR/index.html`` lists the study notebooks in order, then the appendices, each with its
 title (its first markdown heading) and its solutions (the solution notebooks whose name starts
-with the same number, ``A1`` for an appendix), then the glossary.
+with the same number, ``A1`` for an appendix), then the glossary and the common mistakes.
 
 Links between the study's own files (``03_polynomial_correction.ipynb#The-sweep``,
 ``../GLOSSARY.md``) are rewritten to the corresponding ``.html`` page, relative, so the
@@ -45,6 +47,8 @@ from nbconvert import HTMLExporter
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUTDIR = ROOT / "build" / "html"
 GLOSSARY = "GLOSSARY.md"
+#: Markdown pages of the notebooks folder built beside the glossary (reference pages of the index).
+REFERENCE_PAGES = ("MISTAKES.md",)
 _HEADING = re.compile(r"^ {0,3}#{1,6}[ \t]+(?P<text>.+?)(?:[ \t]+#+)?[ \t]*$", re.M)
 _HREF = re.compile(r"""(?P<lead>\bhref=)(?P<q>["'])(?P<target>.*?)(?P=q)""")
 _IMG_SRC = re.compile(r"""(?P<lead><img\b[^>]*?\bsrc=)(?P<q>["'])(?P<src>.*?)(?P=q)""")
@@ -106,30 +110,37 @@ def notebook_title(nb: nbformat.NotebookNode, fallback: str) -> str:
     return fallback
 
 
-def collect_pages(folder: Path) -> tuple[list[Page], list[Page], Page]:
-    """Study notebooks (the numbered path, then the appendices), solution notebooks (sorted by name) and the
-    glossary of ``folder``."""
+def _markdown_page(path: Path, name: str, fallback: str, *, required: bool) -> Page | None:
+    """A markdown file of the notebooks folder as a one-cell notebook page (the notebooks' template, styles
+    and maths; a fixed cell id keeps the page identical from one build to the next)."""
+    if not path.is_file():
+        if required:
+            raise BuildError(f"{path}: {fallback.lower()} missing")
+        return None
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BuildError(f"{path}: unreadable ({type(exc).__name__})") from None
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell(text, id=path.stem.lower())])
+    return Page(PurePosixPath(name), notebook_title(nb, fallback), nb)
+
+
+def collect_pages(folder: Path, *, solutions: bool = True) -> tuple[list[Page], list[Page], Page, list[Page]]:
+    """Study notebooks (the numbered path, then the appendices), solution notebooks (sorted by name; none
+    without ``solutions``), the glossary and the other reference pages of ``folder``."""
     study_paths = [p for pattern in STUDY_PATTERNS for p in sorted(folder.glob(pattern))]
     if not study_paths:
         raise BuildError(f"{folder}: no study notebooks ([0-9]*.ipynb, A[0-9]*.ipynb) found")
-    solution_paths = sorted((folder / "solutions").glob("*.ipynb"))
+    solution_paths = sorted((folder / "solutions").glob("*.ipynb")) if solutions else []
 
     def page(path: Path, executed: bool) -> Page:
         nb = read_notebook(path, executed=executed)
         return Page(PurePosixPath(path.relative_to(folder).as_posix()), notebook_title(nb, path.stem), nb)
 
-    glossary_path = folder / GLOSSARY
-    if not glossary_path.is_file():
-        raise BuildError(f"{glossary_path}: glossary missing")
-    try:
-        text = glossary_path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BuildError(f"{glossary_path}: unreadable ({type(exc).__name__})") from None
-    # As a one-cell notebook the glossary gets the same template, styles and maths as the notebooks;
-    # a fixed cell id keeps the page identical from one build to the next.
-    glossary_nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell(text, id="glossary")])
-    glossary = Page(PurePosixPath(GLOSSARY), notebook_title(glossary_nb, "Glossary"), glossary_nb)
-    return ([page(p, True) for p in study_paths], [page(p, False) for p in solution_paths], glossary)
+    glossary = _markdown_page(folder / GLOSSARY, GLOSSARY, "Glossary", required=True)
+    found = (_markdown_page(folder / name, name, name[:-3].title(), required=False) for name in REFERENCE_PAGES)
+    references = [ref for ref in found if ref is not None]
+    return ([page(p, True) for p in study_paths], [page(p, False) for p in solution_paths], glossary, references)
 
 
 def rewrite_links(body: str, page: Page, outputs: dict[PurePosixPath, PurePosixPath]) -> tuple[str, list[str]]:
@@ -212,7 +223,7 @@ def render_page(exporter: HTMLExporter, folder: Path, page: Page, nav: str,
     return body.replace("<main>", "<main>\n" + nav, 1), dangling, missing
 
 
-def index_html(study: list[Page], solutions: list[Page], glossary: Page) -> str:
+def index_html(study: list[Page], solutions: list[Page], glossary: Page, references: tuple = ()) -> str:
     """The index: study notebooks in order with their solutions, then the appendices with theirs, other
     solutions, the glossary."""
 
@@ -236,7 +247,8 @@ def index_html(study: list[Page], solutions: list[Page], glossary: Page) -> str:
             "<p>Guo, Jiang &amp; Wu (2008), <em>A New Method of Calibration for Non-Linear Camera Model</em>, "
             "re-examined. The notebooks are shown as they were last executed; read them in order.</p>\n"
             "<h2>The notebooks</h2>\n<ul>\n" + "\n".join(rows) + "\n</ul>\n" + appendices + other
-            + f"<h2>Reference</h2>\n<ul>\n<li>{link(glossary)}</li>\n</ul>\n</body>\n</html>\n")
+            + "<h2>Reference</h2>\n<ul>\n" + "".join(f"<li>{link(p)}</li>\n" for p in [glossary, *references])
+            + "</ul>\n</body>\n</html>\n")
 
 
 def _neighbours(i: int, page: Page, study: list[Page]) -> tuple[Page | None, Page | None]:
@@ -249,7 +261,7 @@ def _neighbours(i: int, page: Page, study: list[Page]) -> tuple[Page | None, Pag
     return next((s for s in study if page.number and s.number == page.number), None), None
 
 
-def build(folder: Path, outdir: Path) -> list[Path]:
+def build(folder: Path, outdir: Path, *, student: bool = False) -> list[Path]:
     """Write every page of ``folder`` (a notebooks folder) and ``index.html`` into ``outdir``.
 
     Returns the paths written, the index last. Raises :class:`BuildError`, before
@@ -257,8 +269,8 @@ def build(folder: Path, outdir: Path) -> list[Path]:
     notebook that does not exist; warns on stderr about links to other ``.md``
     files, which are not part of the build, and about images that do not exist.
     """
-    study, solutions, glossary = collect_pages(folder)
-    pages = study + solutions + [glossary]
+    study, solutions, glossary, references = collect_pages(folder, solutions=not student)
+    pages = study + solutions + [glossary] + references
     outputs = {p.source: p.output for p in pages}
     exporter = HTMLExporter(template_name="lab")
     rendered = []
@@ -274,7 +286,7 @@ def build(folder: Path, outdir: Path) -> list[Path]:
             print(f"build_html: warning: {page.source} shows the image {src}, which is not a file of the project",
                   file=sys.stderr)
         rendered.append((outdir / page.output, body))
-    rendered.append((outdir / "index.html", index_html(study, solutions, glossary)))
+    rendered.append((outdir / "index.html", index_html(study, solutions, glossary, references)))
     for path, body in rendered:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(body, encoding="utf-8", newline="\n")
@@ -285,12 +297,14 @@ def main(argv: list[str]) -> int:
     if argv in (["-h"], ["--help"]):
         print(__doc__)
         return 0
+    student = argv[:1] == ["--student"]
+    argv = argv[1:] if student else argv
     if len(argv) > 1 or (argv and argv[0].startswith("-")):
-        print("usage: build_html.py [OUTDIR]", file=sys.stderr)
+        print("usage: build_html.py [--student] [OUTDIR]", file=sys.stderr)
         return 2
     outdir = Path(argv[0]) if argv else DEFAULT_OUTDIR
     try:
-        written = build(ROOT / "notebooks", outdir)
+        written = build(ROOT / "notebooks", outdir, student=student)
     except (BuildError, OSError) as exc:
         print(f"build_html: {exc}", file=sys.stderr)
         return 1

@@ -12,7 +12,7 @@ from matplotlib.patches import Rectangle
 
 from .style import METHOD_COLORS, METHOD_LABELS, METHOD_MARKERS
 
-__all__ = ["plot_order_heatmaps", "plot_signed_errors", "plot_interval_ranking", "plot_scan", "plot_fig4_readings", "plot_ratio_intervals", "plot_ratio_heatmap", "plot_cost",
+__all__ = ["plot_terms_curve", "plot_order_heatmaps", "plot_signed_errors", "plot_interval_ranking", "plot_scan", "plot_fig4_readings", "plot_ratio_intervals", "plot_ratio_heatmap", "plot_cost",
            "plot_ranking_panels", "plot_mean_with_floor", "plot_coverage_and_bias", "plot_ratio_curve"]
 
 
@@ -493,3 +493,32 @@ def plot_ratio_curve(table, settings: dict, methods, *, reference: str = "oracle
     ax.set_title(title)
     ax.legend(fontsize=8.5)
     return ax
+
+
+#: The two rules of :func:`plot_terms_curve` (Tol's bright palette, colour-blind safe).
+_RULE_STYLE = {"in-sample": ("#4477AA", "o", "in-sample (the calibration points)"),
+               "cv": ("#EE6677", "s", "5-fold cross-validation (held out)")}
+
+
+def plot_terms_curve(curve, *, title: str, ax=None):
+    """:func:`stereocal.sweep.terms_curve` drawn: each view's two curves thin, their means thick, the RMS on a
+    log scale against the number of terms. Returns the axes."""
+    if ax is None:
+        ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")[1]
+    for rule, (colour, marker, label) in _RULE_STYLE.items():
+        rows = curve[curve["rule"] == rule]
+        for _, one in rows.groupby("view"):
+            ax.plot(one["terms"], one["rms"], color=colour, lw=0.7, alpha=0.45)
+        mean = rows.groupby("terms")["rms"].mean()
+        ax.plot(mean.index, mean.to_numpy(), color=colour, marker=marker, lw=2.0,
+                label=f"{label}: mean of {rows['view'].nunique()} seeds (thin: each seed)")
+    orders = curve.drop_duplicates("terms").sort_values("terms")
+    ax.set_xticks(orders["terms"], [f"{t}\n(P = Q = {o})" for t, o in zip(orders["terms"], orders["order"])],
+                  fontsize=8)
+    ax.set_yscale("log")
+    ax.set_xlabel("coefficients of the two polynomials")
+    ax.set_ylabel("reprojection RMS (px)")
+    ax.set_title(title)
+    ax.legend(fontsize=8.5)
+    return ax
+

@@ -40,24 +40,26 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(message)
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+def _argument(convert, accept, expected: str):
+    """An argparse type: ``convert`` the text and keep the value that ``accept`` takes, else one line naming
+    what was ``expected``."""
+
+    def parse(text: str):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not accept(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    return parse
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
-    return value
+_positive_int = _argument(int, lambda v: v > 0, "a positive integer")
+_non_negative_int = _argument(int, lambda v: v >= 0, "a non-negative integer")
+_positive_float = _argument(float, lambda v: bool(np.isfinite(v) and v > 0), "a positive number")
+_pixel_centre = _argument(float, lambda v: bool(np.isfinite(v) and -1 <= v <= 1), "a number between -1 and 1")
 
 
 def _order(text: str) -> int:
@@ -95,26 +97,6 @@ def _add_calibrate(sub) -> None:
                           "propagated uncertainty (default: estimated from each calibration's residuals)")
     cal.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_pixel_centre(cal)
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not (np.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _pixel_centre(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number between -1 and 1, got {text!r}") from None
-    if not (np.isfinite(value) and -1 <= value <= 1):
-        raise argparse.ArgumentTypeError(f"expected a number between -1 and 1, got {text!r}")
-    return value
 
 
 def _add_pixel_centre(parser) -> None:

@@ -273,3 +273,17 @@ def test_plot_trust_maps_draws_every_panel_and_the_calibrated_outline():
         assert math.isclose(panels[0].collections[0].norm.vmin, 0.05)
     finally:
         plt.close(fig)
+
+
+def test_a_ratio_is_printed_with_the_digits_its_interval_needs():
+    """Two decimals, more for a ratio below 0.1 (two significant digits) and where two decimals would print the
+    interval's ends as the estimate (issue 32: 0.0593 [0.0551, 0.0637] was printed 0.06 [0.06, 0.06])."""
+    rows = pd.DataFrame([
+        {"id": f"s:{k}", "quantity": "a / b", "estimate": e, "low": lo, "high": hi, "verdict": "lower", "n": 30,
+         "scheme": "seeds", "draw_low": np.nan, "draw_high": np.nan}
+        for k, (e, lo, hi) in enumerate([(0.0593, 0.0551, 0.0637), (0.42, 0.32, 0.55), (1.004, 1.003, 1.005),
+                                         (0.99962, 0.99891, 1.00043), (0.0081, 0.0072, 0.0093)])]).set_index("id")
+    text = [findings.render("{r:s:%d}" % k, rows) for k in range(5)]
+    assert text == ["0.059 [0.055, 0.064]", "0.42 [0.32, 0.55]", "1.004 [1.003, 1.005]", "0.9996 [0.9989, 1.0004]",
+                    "0.0081 [0.0072, 0.0093]"]
+    assert findings.render("{r:s:0;.2f}", rows) == "0.06 [0.06, 0.06]"  # an explicit spec is kept

@@ -119,7 +119,7 @@ def test_the_study_keeps_its_budget_and_the_readme_states_its_time():
     the exercises' working times added about 40 words a notebook, the lineage of notebook 01 about 470 and
     the opening questions' answers and rendered sentences of items 1-2 about 600, item 7's figure and
     derivations about 330, so 13,947 and 525 now).
-    The minutes, with code, printed numbers and equations (issue 32): the path's unrounded total is 354.0
+    The minutes, with code, printed numbers and equations (issue 32): the path's unrounded total is 356.2
     minutes, held under 365 (a margin of about 3 %), the appendices' 80.5, under 85; the README states both,
     rounded to 5 minutes."""
     counts = {p.stem: reading_time.counts(p) for p in NOTEBOOKS}

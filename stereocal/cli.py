@@ -293,7 +293,7 @@ def _reconstruct(args) -> int:
               if outside is not None and outside.any() else "")
            + (f"; input column(s) renamed: {', '.join(renamed)}" if renamed else "")
            + _undetermined_terms(saved.names, model)
-           + _far_origin(args.method, saved.world_box)
+           + _far_origin(args.method, saved.origin_distance)
            + ("" if result.get("covariance") is not None else
               f"; {args.method} has no propagated uncertainty: the covariance columns are empty"))
     return 0
@@ -340,16 +340,12 @@ def _import(args) -> int:
     return 0
 
 
-def _far_origin(method: str, box) -> str:
-    """What ``reconstruct`` says of a method that fixes m34 = 1 when the calibration's origin lies far from
-    its points (the centre of their box, in box diagonals: calibrate's ``origin_distance`` up to the centre)."""
+def _far_origin(method: str, distance) -> str:
+    """What ``reconstruct`` says of a method that fixes m34 = 1 when the calibration's origin lay far from its
+    points (``origin_distance``, as calibrate measured and saved it)."""
     from .report import FAR_ORIGIN, ORIGIN_DEPENDENT
 
-    if method not in ORIGIN_DEPENDENT or box is None:
-        return ""
-    box = np.asarray(box, dtype=float)
-    distance = float(np.linalg.norm(box.mean(axis=0)) / np.linalg.norm(box[1] - box[0]))
-    if not distance > FAR_ORIGIN:
+    if method not in ORIGIN_DEPENDENT or distance is None or not distance > FAR_ORIGIN:
         return ""
     return (f"; the calibration's world origin lies {distance:.3g} target sizes from its points: {method} fixes "
             "m34 = 1 (eq. 5), so these points and their error bars depend on where it lies (move the origin into "

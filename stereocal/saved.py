@@ -23,7 +23,7 @@ from .triangulation import point_depths
 from .methods import RigModel, camera_from_dict
 from .points import MAX_CAMERAS
 from .report import FORMAT
-from .validation import as_image_size, as_world_box
+from .validation import as_image_size, as_world_box, number
 
 __all__ = ["SavedCalibration", "read_calibration", "reconstruct_observations", "MAX_CAMERAS", "COVARIANCE_COLUMNS",
            "covariance_columns"]
@@ -44,6 +44,7 @@ class SavedCalibration:
     uncertainties: dict = None
     image_sizes: tuple | None = None
     world_box: np.ndarray | None = None
+    origin_distance: float | None = None
 
     def model(self, method: str) -> RigModel:
         """The rig of ``method``, or :class:`InputError` saying why there is none."""
@@ -148,7 +149,13 @@ def read_calibration(obj, source: str = "calibration") -> SavedCalibration:
         if entry["calibration"].get("uncertainty") is not None:
             uncertainties[method] = _uncertainties(method, entry["calibration"]["uncertainty"], models[method], source)
     sizes, box = _optional_geometry(obj, len(names), source)
-    return SavedCalibration(names, models, failures, source, uncertainties, sizes, box)
+    distance = obj.get("origin_distance")
+    if distance is not None:
+        try:
+            distance = number(distance, "origin_distance")
+        except StereocalError as exc:
+            _fail(source, "origin_distance", str(exc))
+    return SavedCalibration(names, models, failures, source, uncertainties, sizes, box, distance)
 
 
 def _optional_geometry(obj: dict, n: int, source: str) -> tuple:

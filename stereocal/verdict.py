@@ -50,7 +50,7 @@ import numpy as np
 from .errors import InputError
 from .evaluation import paired_bootstrap
 
-__all__ = ["VERDICTS", "EQUIVALENCE_MARGIN", "N_BOOT", "Comparison", "verdict_of", "compare_seeds", "compare_points", "mean_over_seeds",
+__all__ = ["VERDICTS", "PHRASES", "SHORT_PHRASES", "EQUIVALENCE_MARGIN", "N_BOOT", "Comparison", "verdict_of", "compare_seeds", "compare_points", "mean_over_seeds",
            "relation", "format_ratio"]
 
 VERDICTS = ("lower", "higher", "equivalent", "not resolved")
@@ -148,8 +148,13 @@ def mean_over_seeds(x, *, n_boot: int = N_BOOT, seed: int = 0) -> Comparison:
                       failed=failed)
 
 
-def relation(verdict: str, lower: str = "better than", higher: str = "worse than", equivalent: str = "equivalent to",
-             unresolved: str = "not resolved against") -> str:
+#: The words of each verdict between two methods, in the order of :data:`VERDICTS`, and their short forms.
+PHRASES = ("better than", "worse than", "equivalent to", "not resolved against")
+SHORT_PHRASES = ("better", "worse", "equivalent", "not resolved")
+
+
+def relation(verdict: str, lower: str = PHRASES[0], higher: str = PHRASES[1], equivalent: str = PHRASES[2],
+             unresolved: str = PHRASES[3]) -> str:
     """The words for a verdict: ``lower`` when the first error is smaller, ``higher``, ``equivalent``,
     ``unresolved``."""
     if verdict not in VERDICTS:

@@ -1,4 +1,5 @@
-"""Test helpers shared by several test files: random but valid cameras and scenes."""
+"""Test helpers shared by several test files: random but valid cameras and scenes, and the command line run
+in-process (its exit code and streams, a small calibrated point file)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,12 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from stereocal.camera import Camera, Distortion, Intrinsics, rotation_from_axis_angle
+from stereocal.cli import main
+from stereocal.io import read_points_csv, write_points_csv
+from stereocal.scene import write_scenario
+
+#: The image size of the study's synthetic rig, as command-line arguments.
+SIZE = ["--image-size", "3026", "2166"]
 
 
 def random_camera(rng: np.random.Generator, *, distortion_scale: float = 1.0) -> Camera:
@@ -63,3 +70,35 @@ def camera_and_points(draw, *, n: int = 40, distortion_scale: float = 1.0) -> tu
     gaps = np.linalg.norm(world[:, None] - world[None], axis=2) + np.eye(n) * 1e9
     assume(spread[-1] > 0.05 * spread[0] and gaps.min() > 1.0)
     return camera, world
+
+
+def run(args, capsys):
+    """``stereocal`` with ``args`` (any objects, as text): its exit code, stdout and stderr."""
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line_error(code, err, expected_code=2, match=None):
+    """A refusal as the command line must give it: the exit code, one line on stderr, no traceback."""
+    assert code == expected_code, err
+    assert err.count("\n") == 1 and err.startswith("stereocal: error: ") and "Traceback" not in err, err
+    if match:
+        assert match in err, err
+
+
+def calibrated_files(folder, data, *, every: int, methods: str, extra=(), observed=None) -> dict:
+    """``data`` written to ``folder``, every ``every``-th calibration point as ``small.csv``, its calibration by
+    ``methods`` (paper at orders 3/2, 3/3, one fold draw, ``extra`` arguments) as ``cal.json``, and ``observed``
+    (a :class:`~stereocal.points.MultiViewPoints`, by default the first 40 calibration points) as ``obs.csv``."""
+    write_scenario(data, folder)
+    pts = read_points_csv(folder / "scenario_calibration.csv")
+    small, cal, obs = folder / "small.csv", folder / "cal.json", folder / "obs.csv"
+    write_points_csv(small, pts.subset(np.arange(0, len(pts), every)))
+    assert main(["calibrate", str(small), *SIZE, "--methods", methods, "--orders", "3", "2", "3", "3", *extra,
+                 "--repeats", "1", "--json", str(cal)]) == 0
+    left, right = (pts.left[:40], pts.right[:40]) if observed is None else (observed.left, observed.right)
+    obs.write_text("id,uL,vL,uR,vR\n" + "".join(f"p{i},{a},{b},{c},{d}\n" for i, (a, b, c, d) in
+                                               enumerate(np.column_stack([left, right]))))
+    return {"folder": folder, "small": small, "cal": cal, "obs": obs, "points": pts}
+

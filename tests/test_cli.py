@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stereocal.cli import main
+from helpers import run
 from stereocal.io import read_points_csv, write_points_csv
 from stereocal.methods import fit_method
 from stereocal.points import MultiViewPoints
@@ -33,12 +33,6 @@ def small_csv(tmp_path_factory, scenario_csvs):
     path = tmp_path_factory.mktemp("small") / "small.csv"
     write_points_csv(path, pts.subset(np.random.default_rng(1).choice(len(pts), 26, replace=False)))
     return path
-
-
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_stereo_leave_one_out_reports_every_method(tmp_path, small_csv, capsys):

@@ -6,15 +6,10 @@ import numpy as np
 import pytest
 
 from stereocal.cli import main
+from helpers import run
 from stereocal.io import read_points_csv
 
 SIZE = ["--image-size", "3026", "2166"]
-
-
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture(scope="module")

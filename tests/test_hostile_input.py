@@ -14,41 +14,16 @@ import numpy as np
 import pytest
 
 from stereocal.cli import main
-from stereocal.io import read_points_csv, write_points_csv
-from stereocal.scene import write_scenario
+from stereocal.io import write_points_csv
+from helpers import SIZE, calibrated_files, one_line_error, run
 
-SIZE = ["--image-size", "3026", "2166"]
 SENTINEL = "sentinel: must survive\n"
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory, default_data):
     """A small stereo point file, a calibration of it (linear and paper), and observations."""
-    folder = tmp_path_factory.mktemp("hostile")
-    write_scenario(default_data, folder)
-    pts = read_points_csv(folder / "scenario_calibration.csv")
-    small = folder / "small.csv"
-    write_points_csv(small, pts.subset(np.arange(0, len(pts), 8)))
-    cal = folder / "cal.json"
-    assert main(["calibrate", str(small), *SIZE, "--methods", "linear,paper", "--orders", "3", "2", "3", "3",
-                 "--repeats", "1", "--json", str(cal)]) == 0
-    obs = folder / "obs.csv"
-    obs.write_text("id,uL,vL,uR,vR\n" + "".join(f"p{i},{a},{b},{c},{d}\n" for i, (a, b, c, d) in
-                                               enumerate(np.column_stack([pts.left, pts.right])[:40])))
-    return {"folder": folder, "small": small, "cal": cal, "obs": obs}
-
-
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(code, err, expected_code=2, match=None):
-    assert code == expected_code, err
-    assert err.count("\n") == 1 and err.startswith("stereocal: error: ") and "Traceback" not in err, err
-    if match:
-        assert match in err, err
+    return calibrated_files(tmp_path_factory.mktemp("hostile"), default_data, every=8, methods="linear,paper")
 
 
 def snapshot(*paths):

@@ -17,11 +17,10 @@ import numpy as np
 import pytest
 
 from stereocal.cli import main
-from stereocal.io import read_points_csv, write_columns_csv, write_points_csv
+from stereocal.io import write_columns_csv, write_points_csv
 from stereocal.points import MAX_CAMERAS, MultiViewPoints
-from stereocal.scene import write_scenario
+from helpers import SIZE, calibrated_files, one_line_error, run
 
-SIZE = ["--image-size", "3026", "2166"]
 ROOT = Path(__file__).parents[1]
 SENTINEL = "sentinel: must survive\n"
 
@@ -29,32 +28,8 @@ SENTINEL = "sentinel: must survive\n"
 @pytest.fixture(scope="module")
 def files(tmp_path_factory, default_data):
     """A small stereo point file, its calibration by four methods, and observations of test points."""
-    folder = tmp_path_factory.mktemp("hostile2")
-    write_scenario(default_data, folder)
-    pts = read_points_csv(folder / "scenario_calibration.csv")
-    small = folder / "small.csv"
-    write_points_csv(small, pts.subset(np.arange(0, len(pts), 4)))
-    cal = folder / "cal.json"
-    assert main(["calibrate", str(small), *SIZE, "--methods", "linear,paper,tsai,opencv", "--orders", "3", "2", "3",
-                 "3", "--folds", "2", "--repeats", "1", "--json", str(cal)]) == 0
-    test = default_data.test
-    obs = folder / "obs.csv"
-    obs.write_text("id,uL,vL,uR,vR\n" + "".join(f"p{i},{a},{b},{c},{d}\n" for i, (a, b, c, d) in
-                                               enumerate(np.column_stack([test.left, test.right]))))
-    return {"folder": folder, "small": small, "cal": cal, "obs": obs, "points": pts}
-
-
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(code, err, expected_code=2, match=None):
-    assert code == expected_code, err
-    assert err.count("\n") == 1 and err.startswith("stereocal: error: ") and "Traceback" not in err, err
-    if match:
-        assert match in err, err
+    return calibrated_files(tmp_path_factory.mktemp("hostile2"), default_data, every=4,
+                            methods="linear,paper,tsai,opencv", extra=("--folds", "2"), observed=default_data.test)
 
 
 def rows_of(path: Path) -> list[dict]:

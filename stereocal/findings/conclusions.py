@@ -9,6 +9,8 @@ nothing here is a number of its own, except the paper's printed values.
 
 from __future__ import annotations
 
+from ..verdict import PHRASES, SHORT_PHRASES
+
 import pandas as pd
 
 from ..errors import InputError
@@ -16,8 +18,8 @@ from .text import render
 
 __all__ = ["CONCLUSIONS", "conclusion", "conclusion_ids", "fig4_words"]
 
-_BETTER = "better than|worse than|equivalent to|not resolved against"
-_SHORT = "better|worse|equivalent|not resolved"
+_BETTER = "|".join(PHRASES)
+_SHORT = "|".join(SHORT_PHRASES)
 
 #: Per notebook (its file name without ``.ipynb``), the bullets of its conclusion.
 CONCLUSIONS: dict[str, list[str]] = {

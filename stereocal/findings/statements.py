@@ -7,9 +7,11 @@ number of its own, except the paper's printed values.
 
 from __future__ import annotations
 
+from ..verdict import PHRASES
+
 __all__ = ["STATEMENTS"]
 
-_BETTER = "better than|worse than|equivalent to|not resolved against"
+_BETTER = "|".join(PHRASES)
 
 STATEMENTS: list[tuple[str, str]] = [
     ("The gain is the lens.",

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..verdict import VERDICTS
+from ..verdict import PHRASES, VERDICTS, relation
 from .statements import STATEMENTS
 
 __all__ = ["render", "describe", "STATEMENTS", "statements_markdown", "stated_ids", "field_ids", "rows_frame",
@@ -115,9 +115,8 @@ def field_ids(template: str) -> list[str]:
     return [m.group(2) for m in _FIELD.finditer(template) if m.group(1) != "w"]
 
 
-def describe(rid: str, table: pd.DataFrame, *, lower: str = "better than", higher: str = "worse than",
-             equivalent: str = "equivalent to", unresolved: str = "not resolved against",
-             other: pd.DataFrame | None = None) -> str:
+def describe(rid: str, table: pd.DataFrame, *, lower: str = PHRASES[0], higher: str = PHRASES[1],
+             equivalent: str = PHRASES[2], unresolved: str = PHRASES[3], other: pd.DataFrame | None = None) -> str:
     """``"paper (orders by CV) better than linear (normalised DLT): ratio 0.42 [0.32, 0.55], 30 seeds"``.
 
     With ``other`` (the table of a run with another master seed), a verdict that differs there is
@@ -128,10 +127,12 @@ def describe(rid: str, table: pd.DataFrame, *, lower: str = "better than", highe
     unit = {"seeds": "seeds", "repeated k-fold": "fold draws"}.get(row["scheme"], "points")
     if row["verdict"] == "":
         return f"{row['quantity']}: {render('{r:' + rid + '}', table)}, {int(row['n'])} {unit}"
-    words = dict(zip(VERDICTS, (lower, higher, equivalent, unresolved)))
-    text = f"{a} {words[row['verdict']]} {b}: ratio {render('{r:' + rid + '}', table)}, {int(row['n'])} {unit}"
+    def words(verdict):
+        return relation(verdict, lower, higher, equivalent, unresolved)
+
+    text = f"{a} {words(row['verdict'])} {b}: ratio {render('{r:' + rid + '}', table)}, {int(row['n'])} {unit}"
     if other is not None and other.loc[rid, "verdict"] != row["verdict"]:
-        text += f" (not robust: with other seeds or fold draws, {words[other.loc[rid, 'verdict']]} {b})"
+        text += f" (not robust: with other seeds or fold draws, {words(other.loc[rid, 'verdict'])} {b})"
     return text
 
 

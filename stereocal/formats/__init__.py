@@ -184,21 +184,24 @@ def _export_openptv(saved, model, name: str, folder: Path, *, pixel_size, media=
     sizes = _need(saved.image_sizes, "image size per camera", saved.source)
     if pixel_size is None:
         raise InputError("--pixel-size: OpenPTV's files need the pixel pitch (mm)")
-    pitch, lines = np.ravel(np.asarray(pixel_size, dtype=float)), []
+    pitch, lines, fitted = np.ravel(np.asarray(pixel_size, dtype=float)), [], None
     if pitch.size == 1:
-        needed = [openptv.openptv_from_model(cam, image_size=size, pixel_size=float(pitch[0]), world_box=saved.world_box,
-                                             fit_pixel_aspect=True)[0].pixel_size[1]
-                  for cam, size in zip(model.cameras, sizes)]
+        fitted = [openptv.openptv_from_model(cam, image_size=size, pixel_size=float(pitch[0]), world_box=saved.world_box,
+                                             fit_pixel_aspect=True) for cam, size in zip(model.cameras, sizes)]
+        needed = [ptv_cam.pixel_size[1] for ptv_cam, _ in fitted]
         height = float(np.exp(np.mean(np.log(needed))))
-        pitch = np.array([pitch[0], height])
         if max(abs(h / height - 1) for h in needed) > 1e-9:
             lines.append("ptv.par holds one pixel size for every camera, and optv 0.3.2's model has no aspect "
                          f"ratio of its own: the cameras need pixel heights {', '.join(f'{h:.6g}' for h in needed)} "
                          f"mm, written as their geometric mean {height:.6g} mm (the deviations below include it)")
+            fitted = None  # each camera is fitted again with the shared height
+        else:
+            height = needed[0]  # one height for all: the fits with it are the files' cameras
+        pitch = np.array([pitch[0], height])
     names = output_names("openptv", len(model.cameras))
     for k, (cam, size) in enumerate(zip(model.cameras, sizes)):
-        ptv_cam, deviation = openptv.openptv_from_model(cam, image_size=size, pixel_size=tuple(pitch),
-                                                        world_box=saved.world_box)
+        ptv_cam, deviation = fitted[k] if fitted is not None else openptv.openptv_from_model(
+            cam, image_size=size, pixel_size=tuple(pitch), world_box=saved.world_box)
         openptv.write_openptv(ptv_cam, folder / names[2 * k], folder / names[2 * k + 1])
         lines.append(f"{names[2 * k]}, {names[2 * k + 1]}: camera {saved.names[k] or 1}, largest deviation "
                      f"{deviation:.3g} px")
